@@ -1,0 +1,2 @@
+"""Controllers that act on pkm-gym environments: the report's PKM controller, classic
+visual-servoing baselines and learned-policy adapters share one interface here."""

@@ -1,0 +1,37 @@
+"""Where the MJCF models live, in an installed wheel or in a source checkout."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+
+from pkm_gym.kinematics import get_robot
+
+# The wheel carries assets/mjcf as pkm_gym/_assets/mjcf (see pyproject.toml); a source
+# checkout (editable install) has them beside the package.
+SOURCE_MJCF_DIR = Path(__file__).resolve().parent.parent / "assets" / "mjcf"
+
+
+def mjcf_dir() -> Path:
+    """The folder holding ``<robot>.xml``: the packaged copy first, else the checkout's."""
+    packaged = Path(str(resources.files("pkm_gym") / "_assets" / "mjcf"))
+    if packaged.is_dir():
+        return packaged
+    if SOURCE_MJCF_DIR.is_dir():
+        return SOURCE_MJCF_DIR
+    raise FileNotFoundError(
+        f"MJCF assets not found in {packaged} nor in {SOURCE_MJCF_DIR}; reinstall pkm-gym"
+    )
+
+
+def model_path(robot_name: str) -> Path:
+    """Path of the MJCF scene of ``robot_name`` (ValueError for an unknown robot)."""
+    robot = get_robot(robot_name)
+    return mjcf_dir() / f"{robot.name}.xml"
+
+
+def load_model(robot_name: str) -> mujoco.MjModel:
+    """The compiled MuJoCo model of ``robot_name``."""
+    return mujoco.MjModel.from_xml_path(str(model_path(robot_name)))

@@ -1,0 +1,94 @@
+"""Image features: marker centroids detected in a rendered frame (OpenCV), and the same
+points predicted from the model (MuJoCo site positions through the pinhole camera).
+
+Pixels follow ``pkm_gym.camera``: x right, y down, origin at the top-left pixel corner.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import mujoco
+import numpy as np
+
+from pkm_gym.camera import PinholeCamera
+from pkm_gym.mjcf_builder import MARKER_COLOUR_ORDER
+
+# OpenCV hue (0..180) of each marker colour; saturation and value must both be high.
+_HUES = {"red": 0, "yellow": 30, "green": 60, "blue": 120}
+HUE_TOLERANCE = 12
+MIN_SATURATION = 160
+MIN_VALUE = 90
+
+
+@dataclass(frozen=True)
+class Detection:
+    """Detected markers: centroids (k, 2) in px (NaN where not visible), the visibility
+    mask (k,) and each blob's area in px."""
+
+    centroids: np.ndarray
+    visible: np.ndarray
+    areas: np.ndarray
+
+
+def colour_mask(image_rgb: np.ndarray, colour: str) -> np.ndarray:
+    """Binary mask (H, W) of the pixels of a marker colour in an RGB uint8 image."""
+    if colour not in _HUES:
+        raise ValueError(f"unknown marker colour {colour!r}; known: {sorted(_HUES)}")
+    hsv = cv2.cvtColor(np.ascontiguousarray(image_rgb), cv2.COLOR_RGB2HSV)
+    hue = hsv[..., 0].astype(np.int16)
+    distance = np.abs(hue - _HUES[colour])
+    distance = np.minimum(distance, 180 - distance)
+    return (
+        (distance <= HUE_TOLERANCE) & (hsv[..., 1] >= MIN_SATURATION) & (hsv[..., 2] >= MIN_VALUE)
+    ).astype(np.uint8)
+
+
+def detect_markers(
+    image_rgb: np.ndarray,
+    colours: tuple[str, ...] = MARKER_COLOUR_ORDER,
+    min_area: int = 4,
+) -> Detection:
+    """Find one marker of each colour in ``colours``: the largest connected blob of that
+    colour, its centroid from image moments. A colour with no blob of at least
+    ``min_area`` px is reported not visible (NaN centroid)."""
+    image_rgb = np.asarray(image_rgb)
+    if image_rgb.ndim != 3 or image_rgb.shape[2] != 3 or image_rgb.dtype != np.uint8:
+        raise ValueError(f"need an RGB uint8 image (H, W, 3), got {image_rgb.dtype} "
+                         f"{image_rgb.shape}")
+    centroids = np.full((len(colours), 2), np.nan)
+    areas = np.zeros(len(colours), dtype=int)
+    for i, colour in enumerate(colours):
+        mask = colour_mask(image_rgb, colour)
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        if count < 2:
+            continue
+        largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        area = int(stats[largest, cv2.CC_STAT_AREA])
+        if area < min_area:
+            continue
+        moments = cv2.moments((labels == largest).astype(np.uint8), binaryImage=True)
+        # Moments count pixel indices; pixel centres sit half a pixel further on.
+        centroids[i] = (moments["m10"] / moments["m00"] + 0.5,
+                        moments["m01"] / moments["m00"] + 0.5)
+        areas[i] = area
+    return Detection(centroids, ~np.isnan(centroids[:, 0]), areas)
+
+
+def site_positions(model: mujoco.MjModel, data: mujoco.MjData, names: list[str]) -> np.ndarray:
+    """World positions (k, 3), m, of the named sites (``data`` after mj_kinematics)."""
+    ids = []
+    for name in names:
+        site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if site_id < 0:
+            raise ValueError(f"no site {name!r} in the model")
+        ids.append(site_id)
+    return data.site_xpos[ids].copy()
+
+
+def project_sites(
+    camera: PinholeCamera, model: mujoco.MjModel, data: mujoco.MjData, names: list[str]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Model features: pixels (k, 2) and depths (k,) of the named sites."""
+    return camera.project(site_positions(model, data, names))

@@ -1,0 +1,55 @@
+"""Offscreen rendering: the GL backend default, render quality presets, one camera frame.
+
+Importing ``pkm_gym`` sets ``MUJOCO_GL=egl`` on Linux when no display is set and the user
+has not chosen a backend, so frames render headless (on the CPU through Mesa if no GPU).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import mujoco
+    import numpy as np
+
+
+def default_gl_backend() -> None:
+    """Choose EGL for MuJoCo on a Linux machine with no display, unless MUJOCO_GL is set.
+
+    Must run before ``mujoco`` is first imported to take effect."""
+    if sys.platform.startswith("linux") and "MUJOCO_GL" not in os.environ:
+        if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+            os.environ["MUJOCO_GL"] = "egl"
+            os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+
+def set_render_quality(model: mujoco.MjModel, video: bool) -> None:
+    """Feature frames (``video=False``): no shadows, no multisampling, so every marker
+    pixel has its flat colour and a frame costs a few ms on the CPU. Video frames:
+    shadows from the key light and 4x multisampling."""
+    model.light_castshadow[:] = 0
+    if video:
+        model.light_castshadow[0] = 1
+    model.vis.quality.offsamples = 4 if video else 0
+
+
+def render_frame(
+    renderer: mujoco.Renderer,
+    data: mujoco.MjData,
+    camera: str,
+    hidden_groups: tuple[int, ...] = (),
+) -> np.ndarray:
+    """RGB uint8 frame (H, W, 3) from ``camera``: every geom/site group shown (MuJoCo
+    hides groups 3-5 by default) except those in ``hidden_groups``."""
+    import mujoco
+
+    option = mujoco.MjvOption()
+    option.geomgroup[:] = 1
+    option.sitegroup[:] = 1
+    for group in hidden_groups:
+        option.geomgroup[group] = 0
+        option.sitegroup[group] = 0
+    renderer.update_scene(data, camera=camera, scene_option=option)
+    return renderer.render()
