@@ -53,7 +53,8 @@ class PinholeCamera:
         cls, model: mujoco.MjModel, data: mujoco.MjData, name: str, width: int, height: int
     ) -> PinholeCamera:
         """The camera ``name`` of a MuJoCo model at its current pose (``data`` must have
-        been through ``mj_kinematics`` and ``mj_camlight``, or ``mj_forward``), rendered at width x height."""
+        been through ``mj_kinematics`` and ``mj_camlight``, or ``mj_forward``), rendered
+        at width x height."""
         cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
         if cam_id < 0:
             names = [model.camera(i).name for i in range(model.ncam)]

@@ -26,8 +26,7 @@ def _parse_q(text: str) -> np.ndarray:
 def _render_model(args: argparse.Namespace) -> int:
     from pkm_gym.model_view import render_model_view
 
-    summary = render_model_view(args.robot, args.camera, args.out, args.q, args.size,
-                                args.seed)
+    summary = render_model_view(args.robot, args.camera, args.out, args.q, args.size, args.seed)
     print(summary)
     return 0
 
@@ -44,14 +43,18 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--camera", choices=CAMERAS, default="fixed_cam")
     render.add_argument("--out", type=Path, required=True, help="PNG file to write")
     render.add_argument(
-        "--q", type=_parse_q, default=None,
+        "--q",
+        type=_parse_q,
+        default=None,
         help="joint angles in degrees, comma-separated (default: a display pose; for "
         "wrist_cam, a seeded configuration that sees every landmark)",
     )
-    render.add_argument("--size", type=int, nargs=2, default=(640, 480),
-                        metavar=("WIDTH", "HEIGHT"))
-    render.add_argument("--seed", type=int, default=0,
-                        help="seed of the wrist_cam configuration search")
+    render.add_argument(
+        "--size", type=int, nargs=2, default=(640, 480), metavar=("WIDTH", "HEIGHT")
+    )
+    render.add_argument(
+        "--seed", type=int, default=0, help="seed of the wrist_cam configuration search"
+    )
     render.set_defaults(handler=_render_model)
     return parser
 

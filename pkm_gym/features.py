@@ -55,8 +55,9 @@ def detect_markers(
     ``min_area`` px is reported not visible (NaN centroid)."""
     image_rgb = np.asarray(image_rgb)
     if image_rgb.ndim != 3 or image_rgb.shape[2] != 3 or image_rgb.dtype != np.uint8:
-        raise ValueError(f"need an RGB uint8 image (H, W, 3), got {image_rgb.dtype} "
-                         f"{image_rgb.shape}")
+        raise ValueError(
+            f"need an RGB uint8 image (H, W, 3), got {image_rgb.dtype} {image_rgb.shape}"
+        )
     centroids = np.full((len(colours), 2), np.nan)
     areas = np.zeros(len(colours), dtype=int)
     for i, colour in enumerate(colours):
@@ -70,8 +71,10 @@ def detect_markers(
             continue
         moments = cv2.moments((labels == largest).astype(np.uint8), binaryImage=True)
         # Moments count pixel indices; pixel centres sit half a pixel further on.
-        centroids[i] = (moments["m10"] / moments["m00"] + 0.5,
-                        moments["m01"] / moments["m00"] + 0.5)
+        centroids[i] = (
+            moments["m10"] / moments["m00"] + 0.5,
+            moments["m01"] / moments["m00"] + 0.5,
+        )
         areas[i] = area
     return Detection(centroids, ~np.isnan(centroids[:, 0]), areas)
 

@@ -150,9 +150,7 @@ def check_q(robot: Robot, q: np.ndarray | list[float]) -> np.ndarray:
     or a non-finite entry."""
     q = np.asarray(q, dtype=float)
     if q.shape != (robot.n_joints,):
-        raise ValueError(
-            f"{robot.name} needs q of shape ({robot.n_joints},), got shape {q.shape}"
-        )
+        raise ValueError(f"{robot.name} needs q of shape ({robot.n_joints},), got shape {q.shape}")
     if not np.all(np.isfinite(q)):
         raise ValueError(f"q must be finite, got {q.tolist()}")
     return q
@@ -163,7 +161,7 @@ def forward_kinematics(robot: Robot, q: np.ndarray | list[float]) -> np.ndarray:
     q = check_q(robot, q)
     frames = np.empty((robot.n_joints + 1, 4, 4))
     frames[0] = np.eye(4)
-    for i, (link, qi) in enumerate(zip(robot.links, q)):
+    for i, (link, qi) in enumerate(zip(robot.links, q, strict=True)):
         frames[i + 1] = frames[i] @ dh_transform(link.a, link.alpha, link.d, qi)
     return frames
 

@@ -341,12 +341,18 @@ def build_mjcf(robot: Robot) -> str:
     emit('    <geom contype="0" conaffinity="0" group="0"/>')
     emit("  </default>")
     emit("  <worldbody>")
-    emit('    <light name="key" pos="1.5 -1 4" dir="-0.3 0.2 -1" castshadow="true" '
-         'diffuse="0.6 0.6 0.6"/>')
-    emit('    <light name="fill" pos="-2 2 3" dir="0.5 -0.5 -1" castshadow="false" '
-         'diffuse="0.25 0.25 0.25"/>')
-    emit(f'    <geom name="floor" type="plane" size="4 4 0.1" material="floor" '
-         f'group="{GROUP_SCENE}"/>')
+    emit(
+        '    <light name="key" pos="1.5 -1 4" dir="-0.3 0.2 -1" castshadow="true" '
+        'diffuse="0.6 0.6 0.6"/>'
+    )
+    emit(
+        '    <light name="fill" pos="-2 2 3" dir="0.5 -0.5 -1" castshadow="false" '
+        'diffuse="0.25 0.25 0.25"/>'
+    )
+    emit(
+        f'    <geom name="floor" type="plane" size="4 4 0.1" material="floor" '
+        f'group="{GROUP_SCENE}"/>'
+    )
     emit(
         f'    <geom name="pedestal" type="cylinder" fromto="0 0 0 0 0 '
         f'{_num(shoulder - style.pedestal_top)}" size="{_num(style.pedestal_radius)}" '
@@ -361,9 +367,7 @@ def build_mjcf(robot: Robot) -> str:
         f'    <camera name="fixed_cam" pos="{_vec(eye)}" xyaxes="{_vec(xyaxes)}" '
         f'fovy="{_num(FIXED_CAMERA_FOVY_DEG)}"/>'
     )
-    emit(
-        f'    <body name="landmark_board" pos="{_vec(style.board_centre)}">'
-    )
+    emit(f'    <body name="landmark_board" pos="{_vec(style.board_centre)}">')
     emit(
         f'      <geom type="box" pos="0 0 0.003" size="0.16 0.16 0.003" material="board" '
         f'group="{GROUP_LANDMARKS}"/>'
@@ -401,11 +405,13 @@ def build_mjcf(robot: Robot) -> str:
         if style.inertials is not None:
             inertial = style.inertials[i]
             emit(
-                f'{inner}<inertial pos="{_vec(_link_centre(robot, i))}" mass="{_num(inertial.mass)}" '
+                f'{inner}<inertial pos="{_vec(_link_centre(robot, i))}" '
+                f'mass="{_num(inertial.mass)}" '
                 f'diaginertia="{_vec(inertial.diag)}"/>'
             )
         emit(
-            f'{inner}<joint name="joint{i + 1}" type="hinge" pos="{_vec(joint_pos)}" axis="{_vec(axis)}" '
+            f'{inner}<joint name="joint{i + 1}" type="hinge" pos="{_vec(joint_pos)}" '
+            f'axis="{_vec(axis)}" '
             f'range="{_num(link.q_min)} {_num(link.q_max)}" '
             f'armature="{_num(style.armature[i])}" damping="{_num(style.damping[i])}"/>'
         )

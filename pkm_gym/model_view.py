@@ -19,7 +19,7 @@ from pkm_gym.mjcf_builder import (
     GROUP_MARKERS,
     MARKER_COLOUR_ORDER,
 )
-from pkm_gym.rendering import render_frame, set_render_quality
+from pkm_gym.rendering import open_renderer, render_frame, set_render_quality
 from pkm_gym.tasks import sample_viewed_configuration
 
 # Display poses (deg) for the fixed camera: arm raised, wrist bent toward the camera.
@@ -27,8 +27,7 @@ DISPLAY_POSES_DEG = {
     "puma560": (30.0, -40.0, 160.0, 20.0, -50.0, 0.0),
     "js10": (30.0, -110.0, 190.0, 20.0, -50.0, 0.0),
 }
-_DRAW_BGR = {"red": (0, 0, 255), "green": (0, 200, 0), "blue": (255, 0, 0),
-             "yellow": (0, 220, 255)}
+_DRAW_BGR = {"red": (0, 0, 255), "green": (0, 200, 0), "blue": (255, 0, 0), "yellow": (0, 220, 255)}
 
 
 def viewed_points(camera: str) -> tuple[list[str], tuple[int, ...]]:
@@ -69,9 +68,17 @@ def render_model_view(
         )
     data = mujoco.MjData(model)
     if q is None and camera == "wrist_cam":
-        q = sample_viewed_configuration(robot, model, data, camera, sites,
-                                        np.random.default_rng(seed), size, margin_px=40,
-                                        hidden_groups=hidden)
+        q = sample_viewed_configuration(
+            robot,
+            model,
+            data,
+            camera,
+            sites,
+            np.random.default_rng(seed),
+            size,
+            margin_px=40,
+            hidden_groups=hidden,
+        )
     elif q is None:
         q = np.radians(DISPLAY_POSES_DEG[robot.name])
     q = check_q(robot, q)
@@ -81,7 +88,7 @@ def render_model_view(
     data.qpos[: robot.n_joints] = q
     mujoco.mj_forward(model, data)
 
-    with mujoco.Renderer(model, height, width) as renderer:
+    with open_renderer(model, width, height) as renderer:
         set_render_quality(model, video=False)
         detection = detect_markers(render_frame(renderer, data, camera, hidden))
         set_render_quality(model, video=True)
@@ -97,18 +104,33 @@ def render_model_view(
         if visible[i]:
             centre = tuple(int(round(v * 16)) for v in projected[i] - 0.5)
             cv2.circle(canvas, centre, 12 * 16, bgr, 1, cv2.LINE_AA, shift=4)
-            cv2.putText(canvas, sites[i], (int(projected[i, 0]) + 14, int(projected[i, 1]) - 8),
-                        cv2.FONT_HERSHEY_SIMPLEX, 0.4, bgr, 1, cv2.LINE_AA)
+            cv2.putText(
+                canvas,
+                sites[i],
+                (int(projected[i, 0]) + 14, int(projected[i, 1]) - 8),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.4,
+                bgr,
+                1,
+                cv2.LINE_AA,
+            )
         if detection.visible[i]:
             tip = tuple(int(round(v)) for v in detection.centroids[i] - 0.5)
             cv2.drawMarker(canvas, tip, (255, 255, 255), cv2.MARKER_CROSS, 8, 1)
-    label = f"{robot.title} / {camera} / q(deg) = " + ", ".join(
-        f"{v:.0f}" for v in np.degrees(q))
-    cv2.putText(canvas, label, (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1,
-                cv2.LINE_AA)
-    cv2.putText(canvas, "circle: projected by the camera model, cross: detected centroid",
-                (8, height - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1,
-                cv2.LINE_AA)
+    label = f"{robot.title} / {camera} / q(deg) = " + ", ".join(f"{v:.0f}" for v in np.degrees(q))
+    cv2.putText(
+        canvas, label, (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA
+    )
+    cv2.putText(
+        canvas,
+        "circle: projected by the camera model, cross: detected centroid",
+        (8, height - 10),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.4,
+        (255, 255, 255),
+        1,
+        cv2.LINE_AA,
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_name(f".{out.stem}.partial.png")
     if not cv2.imwrite(str(partial), canvas):
@@ -117,6 +139,6 @@ def render_model_view(
 
     found = [
         f"{name}: {err:.3f} px" if ok else f"{name}: not detected"
-        for name, err, ok in zip(sites, errors, detection.visible)
+        for name, err, ok in zip(sites, errors, detection.visible, strict=True)
     ]
     return f"wrote {out} ({width}x{height})\nprojected vs detected: " + ", ".join(found)

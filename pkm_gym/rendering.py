@@ -53,3 +53,18 @@ def render_frame(
         option.sitegroup[group] = 0
     renderer.update_scene(data, camera=camera, scene_option=option)
     return renderer.render()
+
+
+def open_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """A ``mujoco.Renderer`` of width x height px, or a RuntimeError that says how to get
+    a headless GL context when none can be made."""
+    import mujoco
+
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as error:  # MuJoCo raises its own FatalError or a GL library's error
+        raise RuntimeError(
+            f"MuJoCo could not open a GL context ({error}). With no display, set "
+            "MUJOCO_GL=egl (or osmesa) before mujoco is first imported; importing pkm_gym "
+            "before mujoco does this for you."
+        ) from error

@@ -51,7 +51,8 @@ def sample_viewed_configuration(
     site projects at least ``margin_px`` inside the ``camera`` image and at least
     ``min_depth`` m in front of it, the camera at least ``min_camera_height`` m above
     the floor (no grazing views of the floor board), with a clear line of sight (no geom outside
-    ``hidden_groups`` nearer than ``clearance`` m short of the site). Leaves ``data`` at that configuration (kinematics and
+    ``hidden_groups`` nearer than ``clearance`` m short of the site).
+    Leaves ``data`` at that configuration (kinematics and
     cameras updated). RuntimeError after ``max_tries`` rejected draws."""
     width, height = image_size
     for _ in range(max_tries):
@@ -71,6 +72,5 @@ def sample_viewed_configuration(
         if np.all(unoccluded(model, data, origin, points, clearance, hidden_groups)):
             return q
     raise RuntimeError(
-        f"no configuration of {robot.name} in {max_tries} draws keeps {sites} in view of "
-        f"{camera}"
+        f"no configuration of {robot.name} in {max_tries} draws keeps {sites} in view of {camera}"
     )

@@ -1,0 +1,31 @@
+"""Shared fixtures: compiled models, and seeded random configurations within limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pkm_gym  # noqa: F401  (first: sets the headless GL default before mujoco loads)
+from pkm_gym.assets import load_model
+from pkm_gym.kinematics import ROBOTS, Robot
+
+ROBOT_NAMES = sorted(ROBOTS)
+
+
+@pytest.fixture(params=ROBOT_NAMES)
+def robot(request: pytest.FixtureRequest) -> Robot:
+    return ROBOTS[request.param]
+
+
+@pytest.fixture
+def model_and_data(robot: Robot) -> tuple:
+    import mujoco
+
+    model = load_model(robot.name)
+    return model, mujoco.MjData(model)
+
+
+def random_configurations(robot: Robot, count: int, seed: int) -> np.ndarray:
+    """``count`` configurations (rad) uniform within the joint limits."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(robot.q_min, robot.q_max, size=(count, robot.n_joints))

@@ -1,0 +1,69 @@
+"""The wheel carries the MJCF assets, and an installed (non-editable) copy finds them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "build",
+            "--wheel",
+            "--no-isolation",
+            "--outdir",
+            str(tmp_path / "dist"),
+            str(ROOT),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    (wheel,) = (tmp_path / "dist").glob("pkm_gym-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for robot in ("puma560", "js10"):
+        assert f"pkm_gym/_assets/mjcf/{robot}.xml" in names
+    for package in ("pkm_gym", "controllers", "benchmarks"):
+        assert f"{package}/__init__.py" in names
+
+    target = tmp_path / "site"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "--no-index",
+            "--target",
+            str(target),
+            str(wheel),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    probe = (
+        "import sys; sys.path.insert(0, sys.argv[1]); import pkm_gym.assets as a; "
+        "m = a.load_model('js10'); print(a.mjcf_dir()); print(m.nq)"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", probe, str(target)],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    folder, nq = result.stdout.split()
+    assert Path(folder) == target / "pkm_gym" / "_assets" / "mjcf"
+    assert nq == "6"
