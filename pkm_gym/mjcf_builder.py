@@ -367,6 +367,12 @@ def build_mjcf(robot: Robot) -> str:
         f'    <camera name="fixed_cam" pos="{_vec(eye)}" xyaxes="{_vec(xyaxes)}" '
         f'fovy="{_num(FIXED_CAMERA_FOVY_DEG)}"/>'
     )
+    scene_eye = eye * 1.35 + np.array([0.0, 0.0, 0.3])
+    emit(
+        f'    <camera name="scene_cam" pos="{_vec(scene_eye)}" '
+        f'xyaxes="{_vec(_look_at_xyaxes(scene_eye, np.array(style.fixed_camera_target)))}" '
+        f'fovy="{_num(FIXED_CAMERA_FOVY_DEG)}"/>'
+    )
     emit(f'    <body name="landmark_board" pos="{_vec(style.board_centre)}">')
     emit(
         f'      <geom type="box" pos="0 0 0.003" size="0.16 0.16 0.003" material="board" '

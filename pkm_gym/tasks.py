@@ -45,31 +45,36 @@ def sample_viewed_configuration(
     hidden_groups: tuple[int, ...] = (),
     clearance: float = 0.02,
     min_camera_height: float = 0.2,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    line_of_sight: bool = True,
     max_tries: int = 100_000,
 ) -> np.ndarray:
-    """A joint configuration (rad), uniform within the joint limits, at which every named
-    site projects at least ``margin_px`` inside the ``camera`` image and at least
-    ``min_depth`` m in front of it, the camera at least ``min_camera_height`` m above
-    the floor (no grazing views of the floor board), with a clear line of sight (no geom outside
-    ``hidden_groups`` nearer than ``clearance`` m short of the site).
-    Leaves ``data`` at that configuration (kinematics and
-    cameras updated). RuntimeError after ``max_tries`` rejected draws."""
+    """A joint configuration (rad), uniform within ``bounds`` (default: the joint limits;
+    equal bounds hold a joint), at which every named site projects at least
+    ``margin_px`` inside the ``camera`` image and at least ``min_depth`` m in front of
+    it, the camera at least ``min_camera_height`` m above the floor (no grazing views
+    of the floor board), with a clear line of sight (no geom outside ``hidden_groups``
+    nearer than ``clearance`` m short of the site; skipped when not ``line_of_sight``,
+    for points inside the arm such as the frame 6 origin). Leaves ``data`` at that
+    configuration (kinematics and cameras updated). RuntimeError after ``max_tries``
+    rejected draws."""
+    low, high = bounds if bounds is not None else (robot.q_min, robot.q_max)
     width, height = image_size
+    cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
     for _ in range(max_tries):
-        q = rng.uniform(robot.q_min, robot.q_max)
+        q = rng.uniform(low, high)
         data.qpos[: robot.n_joints] = q
         mujoco.mj_kinematics(model, data)
         mujoco.mj_camlight(model, data)
+        origin = data.cam_xpos[cam_id]
+        if origin[2] < min_camera_height:
+            continue
         cam = PinholeCamera.from_mujoco(model, data, camera, width, height)
         points = site_positions(model, data, sites)
         pixels, depths = cam.project(points)
         if not np.all(cam.in_image(pixels, depths, margin_px) & (depths >= min_depth)):
             continue
-        cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-        origin = data.cam_xpos[cam_id]
-        if origin[2] < min_camera_height:
-            continue
-        if np.all(unoccluded(model, data, origin, points, clearance, hidden_groups)):
+        if not line_of_sight or np.all(unoccluded(model, data, origin, points, clearance, hidden_groups)):
             return q
     raise RuntimeError(
         f"no configuration of {robot.name} in {max_tries} draws keeps {sites} in view of {camera}"

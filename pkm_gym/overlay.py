@@ -1,0 +1,52 @@
+"""Drawing on rendered frames: the translucent goal ghost and feature overlays."""
+
+from __future__ import annotations
+
+import cv2
+import mujoco
+import numpy as np
+
+GHOST_RGBA = (0.55, 0.55, 0.55, 0.35)
+
+
+def add_ghost(
+    model: mujoco.MjModel,
+    goal_data: mujoco.MjData,
+    option: mujoco.MjvOption,
+    scene: mujoco.MjvScene,
+) -> None:
+    """Add the arm at ``goal_data``'s pose to ``scene`` as a translucent gray ghost (the
+    gray hand of the report's Figure 3.3); static scenery is not duplicated."""
+    first = scene.ngeom
+    mujoco.mjv_addGeoms(
+        model, goal_data, option, mujoco.MjvPerturb(), mujoco.mjtCatBit.mjCAT_DYNAMIC, scene
+    )
+    for i in range(first, scene.ngeom):
+        scene.geoms[i].rgba[:] = GHOST_RGBA
+        scene.geoms[i].emission = 0.0
+
+
+def draw_features(frame: np.ndarray, current_px: np.ndarray, goal_px: np.ndarray) -> np.ndarray:
+    """A copy of ``frame`` (RGB uint8) with current features as circles, goal features as
+    crosses, a line from each to its goal, and the RMS error in px."""
+    canvas = np.ascontiguousarray(frame).copy()
+    colours = [(255, 60, 60), (60, 220, 60), (80, 120, 255), (255, 230, 0)]
+    for i, (now, goal) in enumerate(zip(current_px, goal_px, strict=True)):
+        colour = colours[i % len(colours)]
+        a = tuple(int(round(v)) for v in now - 0.5)
+        b = tuple(int(round(v)) for v in goal - 0.5)
+        cv2.line(canvas, a, b, (255, 255, 255), 1, cv2.LINE_AA)
+        cv2.circle(canvas, a, 7, colour, 1, cv2.LINE_AA)
+        cv2.drawMarker(canvas, b, colour, cv2.MARKER_CROSS, 12, 1)
+    rms = float(np.sqrt(np.mean(np.sum((current_px - goal_px) ** 2, axis=1))))
+    cv2.putText(
+        canvas,
+        f"RMS error {rms:.2f} px",
+        (8, 18),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.5,
+        (255, 255, 255),
+        1,
+        cv2.LINE_AA,
+    )
+    return canvas
