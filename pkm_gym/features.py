@@ -34,9 +34,12 @@ class Detection:
 
 def colour_mask(image_rgb: np.ndarray, colour: str) -> np.ndarray:
     """Binary mask (H, W) of the pixels of a marker colour in an RGB uint8 image."""
+    return _mask_from_hsv(cv2.cvtColor(np.ascontiguousarray(image_rgb), cv2.COLOR_RGB2HSV), colour)
+
+
+def _mask_from_hsv(hsv: np.ndarray, colour: str) -> np.ndarray:
     if colour not in _HUES:
         raise ValueError(f"unknown marker colour {colour!r}; known: {sorted(_HUES)}")
-    hsv = cv2.cvtColor(np.ascontiguousarray(image_rgb), cv2.COLOR_RGB2HSV)
     hue = hsv[..., 0].astype(np.int16)
     distance = np.abs(hue - _HUES[colour])
     distance = np.minimum(distance, 180 - distance)
@@ -60,8 +63,9 @@ def detect_markers(
         )
     centroids = np.full((len(colours), 2), np.nan)
     areas = np.zeros(len(colours), dtype=int)
+    hsv = cv2.cvtColor(np.ascontiguousarray(image_rgb), cv2.COLOR_RGB2HSV)
     for i, colour in enumerate(colours):
-        mask = colour_mask(image_rgb, colour)
+        mask = _mask_from_hsv(hsv, colour)
         count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         if count < 2:
             continue

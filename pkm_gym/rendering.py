@@ -28,7 +28,8 @@ def default_gl_backend() -> None:
 def set_render_quality(model: mujoco.MjModel, video: bool) -> None:
     """Feature frames (``video=False``): no shadows, no multisampling, so every marker
     pixel has its flat colour and a frame costs a few ms on the CPU. Video frames:
-    shadows from the key light and 4x multisampling."""
+    shadows from the key light and 4x multisampling. Multisampling takes effect only
+    for a renderer created after this call; shadows take effect at once."""
     model.light_castshadow[:] = 0
     if video:
         model.light_castshadow[0] = 1

@@ -74,7 +74,9 @@ def sample_viewed_configuration(
         pixels, depths = cam.project(points)
         if not np.all(cam.in_image(pixels, depths, margin_px) & (depths >= min_depth)):
             continue
-        if not line_of_sight or np.all(unoccluded(model, data, origin, points, clearance, hidden_groups)):
+        if not line_of_sight or np.all(
+            unoccluded(model, data, origin, points, clearance, hidden_groups)
+        ):
             return q
     raise RuntimeError(
         f"no configuration of {robot.name} in {max_tries} draws keeps {sites} in view of {camera}"

@@ -263,6 +263,9 @@ class PKMEnv(gym.Env, EzPickle):
 
     def _get_renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
+            # Multisampling is fixed when the GL buffer is made: none, so feature frames
+            # keep flat marker colours (and cost a few ms); shadows switch per frame.
+            set_render_quality(self.model, video=False)
             self._renderer = open_renderer(self.model, *self.image_size)
         return self._renderer
 
