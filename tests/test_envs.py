@@ -183,3 +183,31 @@ def test_stable_baselines3_check_env(env_id) -> None:
             warnings.simplefilter("error")
             sb3_check_env(env, warn=True, skip_render_check=True)
         env.close()
+
+
+def test_position_control_moves_toward_the_command() -> None:
+    env = gym.make("pkm_gym/Puma560EyeToHand-v0", control="position").unwrapped
+    env.reset(seed=0)
+    q = env.data.qpos.copy()
+    action = np.zeros(6, dtype=np.float32)
+    action[1] = 1.0
+    for _ in range(10):
+        env.step(action)
+    for _ in range(10):  # zero actions hold the command while the arm settles
+        env.step(np.zeros(6, dtype=np.float32))
+    moved = env.data.qpos - q
+    # Ten commands of 0.05 rad on J2, then 0.5 s to settle: within 10 mrad of 0.5 rad.
+    assert moved[1] == pytest.approx(0.5, abs=0.01)
+    assert np.abs(np.delete(moved, 1)).max() < 0.01
+
+
+def test_camera_jitter_moves_the_goal_image_reproducibly() -> None:
+    nominal = gym.make("pkm_gym/Puma560EyeToHand-v0").unwrapped
+    jittered = gym.make("pkm_gym/Puma560EyeToHand-v0", camera_jitter=0.05).unwrapped
+    again = gym.make("pkm_gym/Puma560EyeToHand-v0", camera_jitter=0.05).unwrapped
+    _, info_a = nominal.reset(seed=7)
+    q = {"q_init": nominal.data.qpos.copy(), "q_goal": nominal.q_goal.copy()}
+    _, info_b = jittered.reset(seed=7, options=q)
+    _, info_c = again.reset(seed=7, options=q)
+    assert np.abs(info_a["goal_px"] - info_b["goal_px"]).max() > 1.0
+    np.testing.assert_array_equal(info_b["goal_px"], info_c["goal_px"])
