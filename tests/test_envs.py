@@ -27,7 +27,19 @@ def _variants(env_id: str) -> list[dict]:
         if "ToHand" in env_id
         else {"n_joints": 2, "landmarks": "far"}
     )
-    return [{}, {"features": "image"}, {"n_joints": 3}, two]
+    two_image = (
+        {"n_joints": 2, "n_markers": 3}
+        if "ToHand" in env_id
+        else {"n_joints": 2, "landmarks": "far"}
+    )
+    return [
+        {},
+        {"features": "image"},
+        {"n_joints": 3},
+        two,
+        {"n_joints": 3, "features": "image"},
+        {**two_image, "features": "image"},
+    ]
 
 
 @pytest.mark.parametrize("env_id", IDS)
