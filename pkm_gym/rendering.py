@@ -42,8 +42,14 @@ def render_frame(
     camera: str,
     hidden_groups: tuple[int, ...] = (),
 ) -> np.ndarray:
-    """RGB uint8 frame (H, W, 3) from ``camera``: every geom/site group shown (MuJoCo
-    hides groups 3-5 by default) except those in ``hidden_groups``."""
+    """RGB uint8 frame (H, W, 3) from ``camera`` with ``scene_option(hidden_groups)``."""
+    renderer.update_scene(data, camera=camera, scene_option=scene_option(hidden_groups))
+    return renderer.render()
+
+
+def scene_option(hidden_groups: tuple[int, ...] = ()) -> mujoco.MjvOption:
+    """Visual options showing every geom/site group (MuJoCo hides groups 3-5 by default)
+    except those in ``hidden_groups``."""
     import mujoco
 
     option = mujoco.MjvOption()
@@ -52,8 +58,7 @@ def render_frame(
     for group in hidden_groups:
         option.geomgroup[group] = 0
         option.sitegroup[group] = 0
-    renderer.update_scene(data, camera=camera, scene_option=option)
-    return renderer.render()
+    return option
 
 
 def open_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:

@@ -26,7 +26,7 @@ from pkm_gym.mjcf_builder import (
     GROUP_MARKERS,
     MARKER_COLOUR_ORDER,
 )
-from pkm_gym.rendering import open_renderer, render_frame, set_render_quality
+from pkm_gym.rendering import open_renderer, render_frame, scene_option, set_render_quality
 from pkm_gym.tasks import sample_viewed_configuration
 
 # Held joint values (rad) of the report's 2-DOF arm, Table 2.1: J3 = pi/2, J4..J6 = 0.
@@ -232,13 +232,13 @@ class PKMEnv(gym.Env, EzPickle):
         return PinholeCamera.from_mujoco(self.model, data, self.camera_name, *self.image_size)
 
     def _model_features(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        cam = self._camera_model(data)
-        pixels, depths = cam.project(data.site_xpos[self._site_ids])
-        return pixels, depths
+        """Projected pixels (k, 2) and depths (k,) of the tracked sites."""
+        return self._camera_model(data).project(data.site_xpos[self._site_ids])
 
     def _features(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, str | None]:
         """Pixel features (2k,), visibility (k,), and a failure reason or None."""
-        pixels, depths = self._model_features(data)
+        cam = self._camera_model(data)
+        pixels, depths = cam.project(data.site_xpos[self._site_ids])
         if np.any(depths <= 0):
             return np.nan_to_num(pixels.ravel()), depths > 0, "behind_camera"
         if self.feature_source == "image":
@@ -251,7 +251,6 @@ class PKMEnv(gym.Env, EzPickle):
             pixels = detection.centroids
         if self.pixel_noise > 0:
             pixels = pixels + self.np_random.normal(0.0, self.pixel_noise, pixels.shape)
-        cam = self._camera_model(data)
         inside = cam.in_image(pixels, np.ones(len(pixels)))
         failure = None if inside.all() else "left_image"
         return pixels.ravel(), inside, failure
@@ -428,8 +427,8 @@ class PKMEnv(gym.Env, EzPickle):
         if np.any(q < self.q_low - 1e-12) or np.any(q > self.q_high + 1e-12):
             raise ValueError(f"{name} is outside the joint limits")
         self._set_q(self.data, q)
-        pixels, depths = self._model_features(self.data)
         cam = self._camera_model(self.data)
+        pixels, depths = cam.project(self.data.site_xpos[self._site_ids])
         if not np.all(cam.in_image(pixels, depths, 0.0)):
             raise ValueError(f"{name}: some features are behind the camera or outside the image")
         return q
@@ -509,12 +508,7 @@ class PKMEnv(gym.Env, EzPickle):
         renderer = self._get_renderer()
         set_render_quality(self.model, video=True)
         camera = self.camera_name if self.render_camera == "task" else "scene_cam"
-        option = mujoco.MjvOption()
-        option.geomgroup[:] = 1
-        option.sitegroup[:] = 1
-        for group in self.hidden_groups:
-            option.geomgroup[group] = 0
-            option.sitegroup[group] = 0
+        option = scene_option(self.hidden_groups)
         renderer.update_scene(self.data, camera=camera, scene_option=option)
         add_ghost(self.model, self._goal_data, option, renderer.scene)
         frame = renderer.render()
