@@ -468,7 +468,10 @@ class PKMEnv(gym.Env, EzPickle):
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = q_init
         self.features_px, self._visible, failure = self._features(self.data)
-        return self._observation(), self._info(failure, False)
+        info = self._info(failure, False)
+        if self.privileged_info:
+            info["privileged_goal_jacobian"] = self.feature_jacobian(q_goal)
+        return self._observation(), info
 
     def step(self, action: np.ndarray):
         action = np.asarray(action, dtype=float)

@@ -1,0 +1,88 @@
+"""Broyden baseline (Jagersand, Fuentes and Nelson 1997, "Experimental evaluation of
+uncalibrated visual servoing for precision manipulation", ICRA): the same exploration,
+then the rank-one secant update of J and a Gauss-Newton step."""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from controllers.base import Controller, feature_vector
+from controllers.exploration import Exploration
+from controllers.step_laws import gauss_newton_step
+
+
+def broyden_update(
+    jacobian: np.ndarray, w: np.ndarray, ds: np.ndarray, rate: float = 1.0
+) -> np.ndarray:
+    """J + rate (ds - J w) w^T / (w^T w): the smallest change of J (Frobenius norm) that
+    explains the measured feature change ``ds`` (px) across the move ``w`` (rad)."""
+    squared = float(w @ w)
+    if squared == 0.0:
+        return jacobian
+    return jacobian + rate * np.outer(ds - jacobian @ w, w) / squared
+
+
+class BroydenController(Controller):
+    """Exploration, then Gauss-Newton steps on a Broyden-updated Jacobian.
+
+    Parameters: gain (multiplies the step), damping (px/rad), rate (Broyden relaxation in
+    (0, 1]), min_move (rad: moves shorter than this do not update J, since their feature
+    change is mostly higher-order terms and noise), explore_step and explore_return as
+    for ``pkm``.
+    """
+
+    name = "broyden"
+
+    def __init__(
+        self,
+        env: gym.Env,
+        gain: float = 1.0,
+        damping: float = 10.0,
+        rate: float = 1.0,
+        min_move: float = 1e-6,
+        explore_step: float | None = None,
+        explore_return: bool = False,
+    ) -> None:
+        super().__init__(env)
+        if gain <= 0 or damping < 0 or not 0 < rate <= 1 or min_move < 0:
+            raise ValueError("need gain > 0, damping >= 0, 0 < rate <= 1, min_move >= 0")
+        self.gain, self.damping, self.rate = float(gain), float(damping), float(rate)
+        self.min_move = float(min_move)
+        self.exploration = Exploration(
+            self._q_low,
+            self._q_high,
+            self.max_step if explore_step is None else float(explore_step),
+            explore_return,
+        )
+
+    def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
+        self.phase = "explore"
+        self.jacobian_estimate = None
+        self.exploration.start(feature_vector(info), self.joint_angles(obs))
+        self._first = True
+        self._previous: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
+        s, q = feature_vector(info), self.joint_angles(obs)
+        if self.phase == "explore":
+            if not self._first:
+                self.exploration.observe(s, q)
+            self._first = False
+            if not self.exploration.done:
+                return self.to_action(self.exploration.next_move())
+            self.jacobian_estimate = self.exploration.jacobian()
+            self.phase = "servo"
+        elif self._previous is not None:
+            w = q - self._previous[1]
+            if np.linalg.norm(w) > self.min_move:
+                self.jacobian_estimate = broyden_update(
+                    self.jacobian_estimate, w, s - self._previous[0], self.rate
+                )
+        self._previous = (s, q)
+        error = feature_vector(info, "goal_px") - s
+        law = partial(gauss_newton_step, gain=self.gain, damping=self.damping)
+        return self.to_action(self.limited_step(law, self.jacobian_estimate, error, q))

@@ -1,0 +1,78 @@
+"""The report's Kalman filter (section 3.2.2) tracking the features and the Jacobian.
+
+State x = [s, rows of J] with m features and n joints (m + m*n entries); transition
+x(k+1) = [[I, W], [0, I]] x(k) + v, W = blockdiag(w^T, ..., w^T) built from the joint
+displacement w (rad); measurement y = [I 0] x + r; Var(r) = alpha I (px^2). The report
+takes Var(v) = beta I; here Var(v) = diag(beta_s I_m, beta I_mn), and beta_s = beta
+gives the report's choice. They are apart because the two blocks have different units
+(px^2 and (px/rad)^2): noise on the s block makes the filter explain a surprise by a
+drifting s instead of a changed J, so J follows the PKM less closely. Built on
+``filterpy.kalman.KalmanFilter``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+
+def transition_matrix(w: np.ndarray, n_features: int) -> np.ndarray:
+    """[[I_m, W], [0, I_mn]] for joint displacement ``w`` (n,) rad."""
+    w = np.asarray(w, dtype=float)
+    n = len(w)
+    size = n_features * (n + 1)
+    transition = np.eye(size)
+    transition[:n_features, n_features:] = np.kron(np.eye(n_features), w[None, :])
+    return transition
+
+
+class FeatureJacobianFilter:
+    """Tracks s (px) and J (px/rad) from the features measured after each move."""
+
+    def __init__(
+        self,
+        n_features: int,
+        n_joints: int,
+        alpha: float,
+        beta: float,
+        beta_s: float | None = None,
+    ) -> None:
+        beta_s = beta if beta_s is None else beta_s
+        if alpha <= 0 or beta < 0 or beta_s < 0:
+            raise ValueError(f"need alpha > 0, beta >= 0, beta_s >= 0; got {alpha}, {beta}, {beta_s}")
+        self.m, self.n = int(n_features), int(n_joints)
+        self.alpha, self.beta, self.beta_s = float(alpha), float(beta), float(beta_s)
+        self.kf = KalmanFilter(dim_x=self.m * (self.n + 1), dim_z=self.m)
+        self.kf.H = np.hstack([np.eye(self.m), np.zeros((self.m, self.m * self.n))])
+        self.kf.R = self.alpha * np.eye(self.m)
+        self.kf.Q = np.diag(
+            np.concatenate([np.full(self.m, self.beta_s), np.full(self.m * self.n, self.beta)])
+        )
+
+    def start(self, s: np.ndarray, jacobian: np.ndarray, jacobian_variance: float) -> None:
+        """Initial state: features ``s`` (m,) px, ``jacobian`` (m, n) px/rad, with variance
+        alpha on s and ``jacobian_variance`` ((px/rad)^2) on each Jacobian entry."""
+        jacobian = np.asarray(jacobian, dtype=float)
+        if jacobian.shape != (self.m, self.n):
+            raise ValueError(f"jacobian must be {(self.m, self.n)}, got {jacobian.shape}")
+        self.kf.x = np.concatenate([np.asarray(s, float), jacobian.ravel()])[:, None]
+        variances = np.concatenate(
+            [np.full(self.m, self.alpha), np.full(self.m * self.n, float(jacobian_variance))]
+        )
+        self.kf.P = np.diag(variances)
+
+    def update(self, w: np.ndarray, y: np.ndarray) -> None:
+        """Predict across joint displacement ``w`` (n,) rad, then correct with the
+        measured features ``y`` (m,) px."""
+        self.kf.predict(F=transition_matrix(w, self.m))
+        self.kf.update(np.asarray(y, dtype=float)[:, None])
+
+    @property
+    def features(self) -> np.ndarray:
+        """Filtered features (m,) px."""
+        return self.kf.x[: self.m, 0].copy()
+
+    @property
+    def jacobian(self) -> np.ndarray:
+        """Estimated Jacobian (m, n) px/rad."""
+        return self.kf.x[self.m :, 0].reshape(self.m, self.n).copy()

@@ -1,0 +1,170 @@
+"""The report's PKM controller (section 3): explore, then track the features and the
+Jacobian with a Kalman filter and descend the image error; re-explore after crossing a
+singularity, and raise the gain to leave a local minimum."""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from controllers.base import Controller, feature_vector, fit_to_step
+from controllers.exploration import Exploration
+from controllers.kalman import FeatureJacobianFilter
+from controllers.step_laws import gauss_newton_step, gradient_step, split_step
+
+LAWS = ("gauss-newton", "gradient")
+
+
+def orientation_sign(previous: np.ndarray, jacobian: np.ndarray) -> float:
+    """Sign of det(J_prev^T J) (+1, -1, or 0) for the estimates before and after one
+    step. For square J it is the sign of det J_prev * det J, so -1 is the report's test,
+    a change in the sign of det J. With m > n features the same product is the
+    orientation of the new tangent plane seen through the old one: for a small step it
+    can turn negative only if J passed through a rank-deficient (fold) configuration."""
+    return float(np.sign(np.linalg.det(previous.T @ jacobian)))
+
+
+class PKMController(Controller):
+    """Exploration + Kalman filter + gradient (or Gauss-Newton) steps.
+
+    Parameters (angles rad, features px):
+      law: ``"gauss-newton"`` (least-squares step on the estimated J) or ``"gradient"``
+        (the report's J^T law with a line-search gain, see ``gradient_step``).
+      gain: multiplies the law's step.
+      damping: Levenberg damping of the Gauss-Newton step, px/rad.
+      split: arm/wrist split of section 3.2.1 (only with 6 joints); "auto" uses it with
+        the gradient law, where it helps, and not with Gauss-Newton, which solves for all
+        joints at once.
+      alpha, beta: Var(r) = alpha I (px^2), Var(v) = beta I of the Kalman filter.
+      jacobian_variance: initial variance of each Jacobian entry after exploring.
+      explore_step: exploratory joint displacement (default: the action bound).
+      explore_return: return each joint after perturbing it (the report's procedure).
+      reexplore: re-explore when ``orientation_sign`` of consecutive estimates is -1.
+      boost_after: steps without a new best error (by 1 %) that count as a local minimum.
+      boost_steps: full-length steps taken along the current direction once it fires.
+    """
+
+    name = "pkm"
+
+    def __init__(
+        self,
+        env: gym.Env,
+        law: str = "gauss-newton",
+        gain: float = 1.0,
+        damping: float = 10.0,
+        split: bool | str = "auto",
+        alpha: float = 0.01,
+        beta: float = 1000.0,
+        beta_s: float | None = 0.0,
+        jacobian_variance: float = 1000.0,
+        explore_step: float | None = None,
+        explore_return: bool = False,
+        reexplore: bool = True,
+        boost_after: int = 12,
+        boost_steps: int = 3,
+    ) -> None:
+        super().__init__(env)
+        if law not in LAWS:
+            raise ValueError(f"law must be one of {LAWS}, got {law!r}")
+        if split not in (True, False, "auto"):
+            raise ValueError(f"split must be True, False or 'auto', got {split!r}")
+        if split is True and self.n_joints != 6:
+            raise ValueError("the arm/wrist split needs 6 joints")
+        if gain <= 0 or damping < 0 or boost_after < 2 or boost_steps < 0:
+            raise ValueError("need gain > 0, damping >= 0, boost_after >= 2, boost_steps >= 0")
+        self.law = law
+        self.nominal_gain = float(gain)
+        self.gain = self.nominal_gain
+        self.damping = float(damping)
+        self.split = self.n_joints == 6 and (split is True or (split == "auto" and law == "gradient"))
+        self.reexplore = bool(reexplore)
+        self.boost_after, self.boost_steps = int(boost_after), int(boost_steps)
+        self.jacobian_variance = float(jacobian_variance)
+        self.exploration = Exploration(
+            self._q_low,
+            self._q_high,
+            self.max_step if explore_step is None else float(explore_step),
+            explore_return,
+        )
+        n_features = int(env.observation_space["achieved_goal"].shape[0])
+        self.filter = FeatureJacobianFilter(n_features, self.n_joints, alpha, beta, beta_s)
+
+    # ----- steps ------------------------------------------------------------------------
+    def _law_step(self, jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
+        if self.law == "gradient":
+            law = partial(gradient_step, gain=self.nominal_gain)
+        else:
+            law = partial(gauss_newton_step, gain=self.nominal_gain, damping=self.damping)
+        if self.split:
+            return split_step(jacobian, error, law)
+        return law(jacobian, error)
+
+    def _start_exploring(self, s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        self.phase = "explore"
+        self.exploration.start(s, q)
+        return self.exploration.next_move()
+
+    # ----- interface ----------------------------------------------------------------------
+    def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
+        self.jacobian_estimate = None
+        self._previous_q: np.ndarray | None = None
+        self._costs: list[float] = []
+        self._boost_left = 0
+        self.phase = "explore"
+        self.exploration.start(feature_vector(info), self.joint_angles(obs))
+        self._first = True
+
+    def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
+        s, q = feature_vector(info), self.joint_angles(obs)
+        previous = None
+        if self.phase == "explore":
+            if not self._first:
+                self.exploration.observe(s, q)
+            self._first = False
+            if not self.exploration.done:
+                return self.to_action(self.exploration.next_move())
+            self.filter.start(s, self.exploration.jacobian(), self.jacobian_variance)
+            self._costs = []
+        else:
+            self.filter.update(q - self._previous_q, s)
+            previous = self.jacobian_estimate
+        self.jacobian_estimate = self.filter.jacobian
+        self._previous_q = q
+
+        if (
+            self.reexplore
+            and previous is not None
+            and orientation_sign(previous, self.jacobian_estimate) < 0
+        ):
+            self.log("singularity: re-explore")
+            return self.to_action(self._start_exploring(s, q))
+
+        error = feature_vector(info, "goal_px") - s
+        self._costs.append(float(np.linalg.norm(error)))
+        step = self.limited_step(self._law_step, self.jacobian_estimate, error, q)
+        if self._boost_left == 0 and self._stalled():
+            self.log("local minimum: gain boost")
+            self._boost_left = self.boost_steps
+            self._boost_direction = step if np.any(step) else self.jacobian_estimate.T @ error
+        if self._boost_left > 0:
+            self._boost_left -= 1
+            self.phase = "boost"
+            self._costs = []
+            direction = self._boost_direction
+            largest = float(np.max(np.abs(direction)))
+            self.gain = self.max_step / largest if largest > 0 else 0.0
+            step = direction * self.gain
+        else:
+            self.phase = "servo"
+            self.gain = self.nominal_gain
+        return self.to_action(fit_to_step(step, self.max_step))
+
+    def _stalled(self) -> bool:
+        """No new best error (by 1 %) in the last ``boost_after`` servo steps."""
+        costs = self._costs
+        if len(costs) <= self.boost_after:
+            return False
+        return min(costs[-self.boost_after :]) > 0.99 * min(costs[: -self.boost_after])

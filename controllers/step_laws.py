@@ -1,0 +1,69 @@
+"""Joint steps that reduce the image error e = s_f - s on a linear model ds = J dq
+(J in px/rad, e in px, steps in rad), and the arm/wrist split of section 3.2.1."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def gradient_step(jacobian: np.ndarray, error: np.ndarray, gain: float = 1.0) -> np.ndarray:
+    """The report's law dq = gamma u, u the unit vector along J^T e (minus the gradient of
+    the cost |e|^2 / 2). gamma = gain * (e . J u) / |J u|^2, the exact line minimum of the
+    linear model along u, so the steps shrink as the error does and reach sub-pixel error
+    (a fixed gamma would oscillate about the goal at its own length)."""
+    direction = jacobian.T @ error
+    norm = np.linalg.norm(direction)
+    if norm == 0.0:
+        return np.zeros(jacobian.shape[1])
+    u = direction / norm
+    change = jacobian @ u
+    return gain * float(error @ change) / max(float(change @ change), 1e-300) * u
+
+
+def gauss_newton_step(
+    jacobian: np.ndarray, error: np.ndarray, gain: float = 1.0, damping: float = 0.0
+) -> np.ndarray:
+    """Least-squares step dq = gain (J^T J + damping^2 I)^-1 J^T e (damping in px/rad;
+    0 gives the minimum-norm pseudo-inverse step)."""
+    if damping == 0.0:
+        step, *_ = np.linalg.lstsq(jacobian, error, rcond=None)
+        return gain * step
+    n = jacobian.shape[1]
+    stacked = np.vstack([jacobian, damping * np.eye(n)])
+    step, *_ = np.linalg.lstsq(stacked, np.concatenate([error, np.zeros(n)]), rcond=None)
+    return gain * step
+
+
+def centring_operator(n_points: int) -> np.ndarray:
+    """(2k, 2k) matrix M with M s = the points of s minus their centroid, for s = [x1, y1,
+    x2, y2, ...]: the image shape, blind to where the hand is."""
+    mean = np.kron(np.full((n_points, n_points), 1.0 / n_points), np.eye(2))
+    return np.eye(2 * n_points) - mean
+
+
+def parallelness(features: np.ndarray, goal: np.ndarray) -> float:
+    """The measure P of section 3.2.1 for marker points, px: RMS over the points of the
+    difference between the centred current and goal point sets. Zero when the hand's
+    image orientation (and apparent size) matches the goal's, growing with the rotation
+    between them; it is blind to translation."""
+    k = len(features) // 2
+    m = centring_operator(k)
+    return float(np.sqrt(np.sum((m @ (goal - features)) ** 2) / k))
+
+
+def split_step(
+    jacobian: np.ndarray,
+    error: np.ndarray,
+    law,
+    arm: slice = slice(0, 3),
+    wrist: slice = slice(3, 6),
+) -> np.ndarray:
+    """Arm/wrist split (section 3.2.1): the arm joints take ``law``'s step on the full
+    cost; then the wrist joints take ``law``'s step on the parallelness of the features
+    predicted after the arm move, s_a = s + J_a dq_a."""
+    dq = np.zeros(jacobian.shape[1])
+    dq[arm] = law(jacobian[:, arm], error)
+    remaining = error - jacobian[:, arm] @ dq[arm]
+    centre = centring_operator(len(error) // 2)
+    dq[wrist] = law(centre @ jacobian[:, wrist], centre @ remaining)
+    return dq
