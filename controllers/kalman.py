@@ -39,7 +39,9 @@ class FeatureJacobianFilter:
     ) -> None:
         beta_s = beta if beta_s is None else beta_s
         if alpha <= 0 or beta < 0 or beta_s < 0:
-            raise ValueError(f"need alpha > 0, beta >= 0, beta_s >= 0; got {alpha}, {beta}, {beta_s}")
+            raise ValueError(
+                f"need alpha > 0, beta >= 0, beta_s >= 0; got {alpha}, {beta}, {beta_s}"
+            )
         self.m, self.n = int(n_features), int(n_joints)
         self.alpha, self.beta, self.beta_s = float(alpha), float(beta), float(beta_s)
         self.kf = KalmanFilter(dim_x=self.m * (self.n + 1), dim_z=self.m)

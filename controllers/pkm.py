@@ -79,7 +79,9 @@ class PKMController(Controller):
         self.nominal_gain = float(gain)
         self.gain = self.nominal_gain
         self.damping = float(damping)
-        self.split = self.n_joints == 6 and (split is True or (split == "auto" and law == "gradient"))
+        self.split = self.n_joints == 6 and (
+            split is True or (split == "auto" and law == "gradient")
+        )
         self.reexplore = bool(reexplore)
         self.boost_after, self.boost_steps = int(boost_after), int(boost_steps)
         self.jacobian_variance = float(jacobian_variance)
