@@ -44,7 +44,8 @@ class PKMController(Controller):
       explore_return: return each joint after perturbing it (the report's procedure).
       reexplore: re-explore when ``orientation_sign`` of consecutive estimates is -1.
       boost_after: steps without a new best error (by 1 %) that count as a local minimum.
-      boost_steps: full-length steps taken along the current direction once it fires.
+      boost_steps: full-length steps taken along ``_escape_direction`` once it fires
+        (the gain is then unbounded: the step is the action bound).
     """
 
     name = "pkm"
@@ -114,6 +115,7 @@ class PKMController(Controller):
         self.jacobian_estimate = None
         self._previous_q: np.ndarray | None = None
         self._costs: list[float] = []
+        self._path: list[np.ndarray] = []
         self._boost_left = 0
         self.phase = "explore"
         self.exploration.start(feature_vector(info), self.joint_angles(obs))
@@ -129,7 +131,7 @@ class PKMController(Controller):
             if not self.exploration.done:
                 return self.to_action(self.exploration.next_move())
             self.filter.start(s, self.exploration.jacobian(), self.jacobian_variance)
-            self._costs = []
+            self._costs, self._path = [], []
         else:
             self.filter.update(q - self._previous_q, s)
             previous = self.jacobian_estimate
@@ -146,23 +148,34 @@ class PKMController(Controller):
 
         error = feature_vector(info, "goal_px") - s
         self._costs.append(float(np.linalg.norm(error)))
+        self._path.append(q)
         step = self.limited_step(self._law_step, self.jacobian_estimate, error, q)
         if self._boost_left == 0 and self._stalled():
             self.log("local minimum: gain boost")
             self._boost_left = self.boost_steps
-            self._boost_direction = step if np.any(step) else self.jacobian_estimate.T @ error
+            self._boost_direction = self._escape_direction()
         if self._boost_left > 0:
             self._boost_left -= 1
             self.phase = "boost"
-            self._costs = []
-            direction = self._boost_direction
-            largest = float(np.max(np.abs(direction)))
-            self.gain = self.max_step / largest if largest > 0 else 0.0
-            step = direction * self.gain
+            self._costs, self._path = [], []
+            step = self._boost_direction * self.max_step
+            self.gain = float("inf")
         else:
             self.phase = "servo"
             self.gain = self.nominal_gain
         return self.to_action(fit_to_step(step, self.max_step))
+
+    def _escape_direction(self) -> np.ndarray:
+        """Unit (max-norm) joint direction of a boost: the estimated Jacobian's weakest
+        right singular vector, the direction in which a move changes the image least, so
+        it climbs out of a basin by its lowest side; at a fold it points across the
+        fold. Its sign continues the motion made while the error stalled."""
+        _, _, rows = np.linalg.svd(self.jacobian_estimate)
+        direction = rows[-1]
+        drift = self._path[-1] - self._path[-self.boost_after - 1]
+        if direction @ drift < 0:
+            direction = -direction
+        return direction / np.max(np.abs(direction))
 
     def _stalled(self) -> bool:
         """No new best error (by 1 %) in the last ``boost_after`` servo steps."""
