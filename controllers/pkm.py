@@ -42,7 +42,13 @@ class PKMController(Controller):
       jacobian_variance: initial variance of each Jacobian entry after exploring.
       explore_step: exploratory joint displacement (default: the action bound).
       explore_return: return each joint after perturbing it (the report's procedure).
-      reexplore: re-explore when ``orientation_sign`` of consecutive estimates is -1.
+      reexplore: re-explore when a singularity was crossed: ``orientation_sign`` of
+        consecutive estimates is -1 (square J, the report's test); with more features
+        than joints, also the step just taken must have failed to reduce the error, as
+        steps across a fold do. (Without that, flips of J's weakest direction fired 52
+        re-explorations on 100 local 6-joint PUMA tasks and cost more iterations than
+        they saved: median 34.5 against 33 with it; see the closing note of the
+        controllers issue.)
       boost_after: steps without a new best error (by 1 %) that count as a local minimum.
       boost_steps: full-length steps taken along ``_escape_direction`` once it fires
         (the gain is then unbounded: the step is the action bound).
@@ -93,6 +99,7 @@ class PKMController(Controller):
             explore_return,
         )
         n_features = int(env.observation_space["achieved_goal"].shape[0])
+        self._square = n_features == self.n_joints
         self.filter = FeatureJacobianFilter(n_features, self.n_joints, alpha, beta, beta_s)
 
     # ----- steps ------------------------------------------------------------------------
@@ -117,6 +124,7 @@ class PKMController(Controller):
         self._costs: list[float] = []
         self._path: list[np.ndarray] = []
         self._boost_left = 0
+        self.gain = self.nominal_gain
         self.phase = "explore"
         self.exploration.start(feature_vector(info), self.joint_angles(obs))
         self._first = True
@@ -138,16 +146,17 @@ class PKMController(Controller):
         self.jacobian_estimate = self.filter.jacobian
         self._previous_q = q
 
+        error = feature_vector(info, "goal_px") - s
+        cost = float(np.linalg.norm(error))
         if (
             self.reexplore
             and previous is not None
             and orientation_sign(previous, self.jacobian_estimate) < 0
+            and (self._square or (bool(self._costs) and cost >= self._costs[-1]))
         ):
             self.log("singularity: re-explore")
             return self.to_action(self._start_exploring(s, q))
-
-        error = feature_vector(info, "goal_px") - s
-        self._costs.append(float(np.linalg.norm(error)))
+        self._costs.append(cost)
         self._path.append(q)
         step = self.limited_step(self._law_step, self.jacobian_estimate, error, q)
         if self._boost_left == 0 and self._stalled():

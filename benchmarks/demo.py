@@ -1,0 +1,49 @@
+"""``pkm-gym demo``: one PKM episode on the 6-joint PUMA 560 with the fixed camera,
+written as a video, an error plot and a Jacobian-tracking plot (report Figure 3.4)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from benchmarks.harness import write_atomic
+from benchmarks.report import plot_episode_error, plot_tangents
+from benchmarks.suites import LOCAL_TASKS, Suite
+from benchmarks.video_episode import record_video
+
+DEMO_SUITE = Suite("pkm_gym/Puma560EyeToHand-v0", {"n_joints": 6, **LOCAL_TASKS}, (1,))
+
+
+def run_demo(out_dir: Path, seed: int = 1, gif: bool = False) -> dict[str, Any]:
+    """Write demo.mp4 (and demo.gif with ``gif``), demo_error.png,
+    demo_jacobian_tracking.png and demo_episode.json into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    record = record_video(DEMO_SUITE, "pkm", seed, out_dir / "demo.mp4")
+    if gif:
+        record_video(DEMO_SUITE, "pkm", seed, out_dir / "demo.gif", fps=10)
+    record = {"env": DEMO_SUITE.env_id, "env_kwargs": DEMO_SUITE.env_kwargs, **record}
+    plot_episode_error(record, out_dir / "demo_error.png")
+    if "tangents" in record:
+        plot_tangents(record, out_dir / "demo_jacobian_tracking.png")
+    write_atomic(out_dir / "demo_episode.json", json.dumps(record) + "\n")
+    return record
+
+
+def describe(record: dict[str, Any], out_dir: Path) -> str:
+    """A few lines for the terminal."""
+    explored = record["phases"].count("explore")
+    cosines = [c for c in record["jacobian_cosines"] or [] if c is not None]
+    lines = [
+        f"{record['suite']}, controller {record['controller']}, seed {record['seed']}",
+        f"  {'solved' if record['success'] else 'failed: ' + str(record['failure'])} in "
+        f"{record['iterations']} iterations ({explored} exploring), "
+        f"final error {record['final_px']:.2f} px (start {record['errors_px'][0]:.1f} px)",
+        f"  events: {', '.join(f'{e} at {i}' for i, e in record['events']) or 'none'}",
+    ]
+    if cosines:
+        lines.append(
+            f"  estimated vs exact J u: median cosine {sorted(cosines)[len(cosines) // 2]:.3f}"
+        )
+    lines.append(f"  wrote {', '.join(sorted(p.name for p in out_dir.glob('demo*')))} in {out_dir}")
+    return "\n".join(lines)

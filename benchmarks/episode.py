@@ -1,0 +1,153 @@
+"""One scored episode: a controller on one seeded task, with everything the harness
+reports about it."""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import controllers
+
+_SPEC = re.compile(r"^(?P<name>[^\[\]]+)(\[(?P<params>.*)\])?$")
+
+
+def parse_controller(spec: str) -> tuple[str, dict[str, Any]]:
+    """``"pkm[law=gradient,gain=0.5]"`` -> ("pkm", {"law": "gradient", "gain": 0.5}).
+    Values are read as JSON where they parse (numbers, true/false), else as text."""
+    match = _SPEC.match(spec.strip())
+    if match is None:
+        raise ValueError(f"controller spec {spec!r} is not NAME or NAME[key=value,...]")
+    params: dict[str, Any] = {}
+    for item in filter(None, (match["params"] or "").split(",")):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"controller parameter {item!r} in {spec!r} is not key=value")
+        try:
+            params[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            params[key.strip()] = value.strip()
+    return match["name"].strip(), params
+
+
+def split_controller_list(text: str) -> list[str]:
+    """Comma-separated controller specs, commas inside brackets kept."""
+    specs, depth, current = [], 0, ""
+    for char in text:
+        depth += {"[": 1, "]": -1}.get(char, 0)
+        if char == "," and depth == 0:
+            specs.append(current)
+            current = ""
+        else:
+            current += char
+    specs.append(current)
+    return [spec.strip() for spec in specs if spec.strip()]
+
+
+def make_controller(spec: str, env: gym.Env) -> controllers.Controller:
+    name, params = parse_controller(spec)
+    return controllers.make(name, env, **params)
+
+
+def _cosine(a: np.ndarray, b: np.ndarray) -> float | None:
+    norms = float(np.linalg.norm(a) * np.linalg.norm(b))
+    return float(a @ b / norms) if norms > 0 else None
+
+
+class Episode:
+    """A controller on ``env.reset(seed=seed)``, step by step: iterate ``steps()`` (it
+    yields the latest info after the reset and after each env step), then read
+    ``record()``. ``run_episode`` does both."""
+
+    def __init__(
+        self,
+        env: gym.Env,
+        controller: controllers.Controller,
+        seed: int,
+        keep_tangents: bool = False,
+    ) -> None:
+        self.env, self.controller, self.seed = env, controller, seed
+        self.keep_tangents = keep_tangents
+        self.errors: list[float] = []
+        self.cosines: list[float | None] = []
+        self.phases: list[str] = []
+        self.tangents: dict[str, list] = {"estimated": [], "exact": []}
+        self.path_length, self.seconds, self.iterations = 0.0, 0.0, 0
+        self.info: dict[str, Any] = {}
+
+    def steps(self) -> Iterator[dict[str, Any]]:
+        env, controller = self.env, self.controller
+        obs, info = env.reset(seed=self.seed)
+        controller.reset(obs, info)
+        self.info = info
+        self.errors.append(float(info["rms_px"]))
+        yield info
+        terminated = truncated = False
+        while not (terminated or truncated):
+            start = time.perf_counter()
+            action = controller.act(obs, info)
+            self.phases.append(controller.phase)
+            estimate = controller.jacobian_estimate
+            exact = info.get("privileged_jacobian")
+            q_before = info.get("privileged_q")
+            obs, _, terminated, truncated, info = env.step(action)
+            self.seconds += time.perf_counter() - start
+            self.iterations += 1
+            self.info = info
+            self.errors.append(float(info["rms_px"]))
+            if q_before is not None:
+                self.path_length += float(np.linalg.norm(info["privileged_q"] - q_before))
+            if estimate is not None and exact is not None and np.any(action):
+                direction = action / np.linalg.norm(action)
+                self.cosines.append(_cosine(estimate @ direction, exact @ direction))
+                if self.keep_tangents:
+                    self.tangents["estimated"].append((estimate @ direction).tolist())
+                    self.tangents["exact"].append((exact @ direction).tolist())
+            yield info
+
+    def record(self) -> dict[str, Any]:
+        """Success, iterations (env steps, exploration included), final RMS pixel error,
+        joint path length (rad, sum of |dq|_2), failure reason (the env's, or "timeout"
+        when truncated), mean wall time per step (ms, the controller's act plus
+        env.step), per-step RMS error (px, from the start), the controller's phase at
+        each step, and, where the controller
+        estimates a Jacobian, the per-step cosine between its estimate and the exact one
+        along the step direction; with ``keep_tangents`` also the estimated and exact
+        directional derivatives J u (px/rad) for the report's Figure 3.4."""
+        info = self.info
+        record: dict[str, Any] = {
+            "success": bool(info["is_success"]),
+            "iterations": self.iterations,
+            "final_px": float(info["rms_px"]),
+            "joint_path_rad": self.path_length,
+            "failure": info["failure"] or (None if info["is_success"] else "timeout"),
+            "wall_ms_per_step": 1000.0 * self.seconds / max(self.iterations, 1),
+            "errors_px": self.errors,
+            "phases": self.phases,
+            "jacobian_cosines": (
+                self.cosines if self.controller.jacobian_estimate is not None else None
+            ),
+            "events": [list(event) for event in self.controller.events],
+        }
+        if self.keep_tangents and self.tangents["estimated"]:
+            record["tangents"] = self.tangents
+        return record
+
+
+def run_episode(
+    env: gym.Env,
+    controller: controllers.Controller,
+    seed: int,
+    keep_tangents: bool = False,
+) -> dict[str, Any]:
+    """Run ``controller`` on ``env.reset(seed=seed)`` until terminated or truncated and
+    return ``Episode.record()``."""
+    episode = Episode(env, controller, seed, keep_tangents)
+    for _ in episode.steps():
+        pass
+    return episode.record()

@@ -1,0 +1,262 @@
+"""Summaries and plots of benchmark episode records: a row per suite x controller, and
+the error, success-vs-budget and Jacobian-tracking (report Figure 3.4) figures."""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from benchmarks.harness import write_atomic  # noqa: E402
+
+COLUMNS = [
+    "suite",
+    "controller",
+    "episodes",
+    "success_rate",
+    "median_iterations",
+    "p90_iterations",
+    "median_final_px",
+    "median_joint_path_rad",
+    "median_jacobian_cosine",
+    "wall_ms_per_step",
+    "failures",
+]
+
+
+def _groups(records: list[dict[str, Any]]) -> dict[tuple[str, str], list[dict[str, Any]]]:
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for record in records:
+        groups.setdefault((record["suite"], record["controller"]), []).append(record)
+    return groups
+
+
+def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (suite, controller), in first-seen order. Iteration statistics are
+    over the successful episodes (failed ones run to the step limit or stop early)."""
+    rows = []
+    for (suite, controller), episodes in _groups(records).items():
+        solved = [e["iterations"] for e in episodes if e["success"]]
+        cosines = [c for e in episodes for c in (e["jacobian_cosines"] or []) if c is not None]
+        failures = Counter(e["failure"] for e in episodes if e["failure"])
+        rows.append(
+            {
+                "suite": suite,
+                "controller": controller,
+                "episodes": len(episodes),
+                "success_rate": len(solved) / len(episodes),
+                "median_iterations": float(np.median(solved)) if solved else None,
+                "p90_iterations": float(np.percentile(solved, 90)) if solved else None,
+                "median_final_px": float(np.median([e["final_px"] for e in episodes])),
+                "median_joint_path_rad": float(np.median([e["joint_path_rad"] for e in episodes])),
+                "median_jacobian_cosine": float(np.median(cosines)) if cosines else None,
+                "wall_ms_per_step": float(np.mean([e["wall_ms_per_step"] for e in episodes])),
+                "failures": ", ".join(f"{k} {v}" for k, v in sorted(failures.items())),
+            }
+        )
+    return rows
+
+
+def _cell(value: Any, key: str) -> str:
+    if value is None:
+        return "-"
+    if key == "success_rate":
+        return f"{100 * value:.0f}%"
+    if isinstance(value, float):
+        return f"{value:.3g}" if key != "median_iterations" else f"{value:g}"
+    return str(value)
+
+
+def summary_csv(rows: list[dict[str, Any]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, COLUMNS)
+    writer.writeheader()
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def summary_markdown(rows: list[dict[str, Any]]) -> str:
+    headers = [
+        "suite",
+        "controller",
+        "n",
+        "success",
+        "median iters",
+        "p90 iters",
+        "median final px",
+        "median path rad",
+        "median cos(J u)",
+        "ms/step",
+        "failures",
+    ]
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    for row in rows:
+        lines.append("| " + " | ".join(_cell(row[key], key) for key in COLUMNS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _suites(records: list[dict[str, Any]]) -> list[str]:
+    return list(dict.fromkeys(record["suite"] for record in records))
+
+
+def _controllers(records: list[dict[str, Any]]) -> list[str]:
+    return list(dict.fromkeys(record["controller"] for record in records))
+
+
+def _grid(count: int) -> tuple[plt.Figure, np.ndarray]:
+    columns = min(count, 3)
+    rows = -(-count // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(5 * columns, 3.6 * rows), squeeze=False)
+    for axis in axes.ravel()[count:]:
+        axis.set_visible(False)
+    return figure, axes.ravel()
+
+
+def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
+    """Median RMS error (px) against iteration, quartiles shaded, per controller; an
+    episode that has ended keeps its final error."""
+    suites, names = _suites(records), _controllers(records)
+    figure, axes = _grid(len(suites))
+    groups = _groups(records)
+    for axis, suite in zip(axes, suites, strict=False):
+        for colour, name in enumerate(names):
+            episodes = groups.get((suite, name))
+            if not episodes:
+                continue
+            length = max(len(e["errors_px"]) for e in episodes)
+            padded = np.array(
+                [
+                    e["errors_px"] + [e["errors_px"][-1]] * (length - len(e["errors_px"]))
+                    for e in episodes
+                ]
+            )
+            low, mid, high = np.percentile(np.maximum(padded, 1e-3), [25, 50, 75], axis=0)
+            steps = np.arange(length)
+            axis.plot(steps, mid, color=f"C{colour}", label=name)
+            axis.fill_between(steps, low, high, color=f"C{colour}", alpha=0.2)
+        axis.set_yscale("log")
+        threshold = next(r for r in records if r["suite"] == suite)["env_kwargs"].get(
+            "success_px", 1.0
+        )
+        axis.axhline(threshold, color="gray", lw=0.8, ls="--", label="success")
+        axis.set_title(suite, fontsize=9)
+        axis.set_xlabel("iteration (env steps)")
+        axis.set_ylabel("RMS image error (px)")
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    figure.tight_layout()
+    _save(figure, path)
+
+
+def plot_success_vs_budget(records: list[dict[str, Any]], path: Path) -> None:
+    """Fraction of episodes solved within an iteration budget, per controller."""
+    suites, names = _suites(records), _controllers(records)
+    figure, axes = _grid(len(suites))
+    groups = _groups(records)
+    for axis, suite in zip(axes, suites, strict=False):
+        for colour, name in enumerate(names):
+            episodes = groups.get((suite, name))
+            if not episodes:
+                continue
+            budgets = np.arange(0, max(e["iterations"] for e in episodes) + 1)
+            solved = np.array([e["iterations"] if e["success"] else np.inf for e in episodes])
+            rate = [(solved <= b).mean() for b in budgets]
+            axis.step(budgets, rate, where="post", color=f"C{colour}", label=name)
+        axis.set_ylim(0, 1.02)
+        axis.set_title(suite, fontsize=9)
+        axis.set_xlabel("iteration budget (env steps)")
+        axis.set_ylabel("success rate")
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    figure.tight_layout()
+    _save(figure, path)
+
+
+def tangent_record(records: list[dict[str, Any]], controller: str = "pkm") -> dict | None:
+    """The first episode of ``controller`` (spec name) that kept its tangents."""
+    for record in records:
+        if record["controller"].split("[")[0] == controller and "tangents" in record:
+            return record
+    return None
+
+
+def plot_tangents(record: dict[str, Any], path: Path, features: int = 3) -> None:
+    """The report's Figure 3.4: estimated and exact directional derivatives
+    dx1/du, dy1/du, dx2/du (px/rad) along one trajectory."""
+    estimated = np.array(record["tangents"]["estimated"])
+    exact = np.array(record["tangents"]["exact"])
+    names = ["dx1/du", "dy1/du", "dx2/du", "dy2/du"]
+    figure, axes = plt.subplots(1, features, figsize=(4.2 * features, 3.2), squeeze=False)
+    steps = np.arange(1, len(exact) + 1)
+    for index, axis in enumerate(axes[0]):
+        axis.plot(steps, exact[:, index], "k-", label="exact")
+        axis.plot(steps, estimated[:, index], "C0--", label="estimated")
+        axis.set_title(names[index])
+        axis.set_xlabel("servo iteration")
+        axis.set_ylabel("slope (px/rad)")
+        axis.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    figure.suptitle(f"{record['suite']}, {record['controller']}, seed {record['seed']}", fontsize=9)
+    figure.tight_layout()
+    _save(figure, path)
+
+
+def plot_episode_error(record: dict[str, Any], path: Path) -> None:
+    """RMS image error (px, log scale) against iteration for one episode, with the
+    exploration steps shaded and the controller's events marked."""
+    figure, axis = plt.subplots(figsize=(6.4, 3.6))
+    errors = np.maximum(record["errors_px"], 1e-3)
+    axis.semilogy(np.arange(len(errors)), errors, "C0.-", ms=3, label="RMS error")
+    exploring = [i for i, phase in enumerate(record.get("phases", [])) if phase == "explore"]
+    for index, step in enumerate(exploring):
+        axis.axvspan(
+            step,
+            step + 1,
+            color="C1",
+            alpha=0.15,
+            lw=0,
+            label="exploration" if index == 0 else None,
+        )
+    for step, event in record.get("events", []):
+        axis.axvline(step, color="C3", lw=0.8, ls=":")
+        axis.annotate(event, (step, errors.max()), fontsize=7, rotation=90, va="top")
+    threshold = record.get("env_kwargs", {}).get("success_px", 1.0)
+    axis.axhline(threshold, color="gray", lw=0.8, ls="--", label="success threshold")
+    axis.set_xlabel("iteration (env steps)")
+    axis.set_ylabel("RMS image error (px)")
+    outcome = "solved" if record["success"] else f"failed ({record['failure']})"
+    axis.set_title(
+        f"{record['suite']}, {record['controller']}, seed {record['seed']}: {outcome}", fontsize=9
+    )
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    _save(figure, path)
+
+
+def _save(figure: plt.Figure, path: Path) -> None:
+    temporary = path.with_name(f".{path.stem}.partial{path.suffix}")
+    figure.savefig(temporary, dpi=110)
+    plt.close(figure)
+    temporary.replace(path)
+
+
+def write_report(records: list[dict[str, Any]], out_dir: Path) -> list[dict[str, Any]]:
+    """summary.csv, summary.md and the plots into ``out_dir``; returns the rows."""
+    rows = summarise(records)
+    write_atomic(out_dir / "summary.csv", summary_csv(rows))
+    write_atomic(out_dir / "summary.md", summary_markdown(rows))
+    plot_error_vs_iteration(records, out_dir / "error_vs_iteration.png")
+    plot_success_vs_budget(records, out_dir / "success_vs_budget.png")
+    record = tangent_record(records)
+    if record is not None:
+        plot_tangents(record, out_dir / "jacobian_tracking.png")
+    return rows
