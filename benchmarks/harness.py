@@ -57,7 +57,7 @@ def check_controllers(suites: list[Suite], specs: list[str]) -> None:
     model file fails before any episode runs."""
     for suite in suites:
         env = suite.make_env()
-        for spec in specs:
+        for spec in [*specs, *suite.extra_controllers]:
             make_controller(spec, env)
         env.close()
 
@@ -68,12 +68,13 @@ def run_benchmark(
     workers: int | None = None,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
-    """Episode records for every (suite, controller, seed), in that order."""
+    """Episode records for every (suite, controller, seed), in that order; each suite
+    also runs its own ``extra_controllers``."""
     check_controllers(suites, specs)
     jobs: list[Job] = [
         (index, spec, seed)
         for index, suite in enumerate(suites)
-        for spec in specs
+        for spec in [*specs, *suite.extra_controllers]
         for seed in suite.seeds
     ]
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))

@@ -10,6 +10,7 @@ from typing import Any
 import gymnasium as gym
 
 import pkm_gym  # noqa: F401  (registers the env ids)
+from controllers.shipped_models import shipped_models
 
 # Tasks within 1 rad per joint of the goal: local visual servoing, what these
 # controllers are for. With goals and starts drawn over the whole joint ranges even the
@@ -25,6 +26,8 @@ class Suite:
     env_id: str
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     seeds: tuple[int, ...] = tuple(range(10))
+    #: Controllers run on this suite only (learned policies trained for its env).
+    extra_controllers: tuple[str, ...] = ()
 
     @property
     def label(self) -> str:
@@ -77,22 +80,34 @@ def _ids(*names: str) -> list[str]:
     return [f"pkm_gym/{name}-v0" for name in names]
 
 
+def _shipped(*names: str) -> tuple[str, ...]:
+    """``sb3:NAME`` for those of ``names`` that are shipped."""
+    return tuple(f"sb3:{name}" for name in names if name in shipped_models())
+
+
 ALL_IDS = _ids("Puma560EyeToHand", "Puma560EyeInHand", "Js10EyeToHand", "Js10EyeInHand")
 HUNDRED = tuple(range(100))
 
+PUMA_3J_POLICIES = _shipped("puma560_eye_to_hand_3j_sac", "puma560_eye_to_hand_3j_ppo")
+PUMA_6J_POLICIES = _shipped("puma560_eye_to_hand_6j_sac")
+
+
+def _local(env_id: str, n_joints: int) -> Suite:
+    extra = {(ALL_IDS[0], 3): PUMA_3J_POLICIES, (ALL_IDS[0], 6): PUMA_6J_POLICIES}
+    kwargs = {"n_joints": n_joints, **LOCAL_TASKS}
+    return Suite(env_id, kwargs, HUNDRED, extra.get((env_id, n_joints), ()))
+
+
 SUITES: dict[str, list[Suite]] = {
-    # CI: a few easy 3-joint tasks, model features.
+    # CI: a few easy 3-joint tasks, model features, and the shipped 3-joint policies.
     "smoke": [
-        Suite(ALL_IDS[0], {"n_joints": 3, "goal_radius": 0.3}, tuple(range(4))),
+        Suite(ALL_IDS[0], {"n_joints": 3, "goal_radius": 0.3}, tuple(range(4)), PUMA_3J_POLICIES),
     ],
-    # Every env with 3 and 6 joints, image features where they cost time to render, and
-    # the report's two 2-DOF examples (Table 2.1 arm, fixed camera; far landmark).
+    # Every env with 3 and 6 joints, image features (slower: every step renders) on the
+    # 6-joint PUMA, and the report's two 2-DOF examples (Table 2.1 arm with the fixed
+    # camera and the hand origin as the point; the far landmark seen from the wrist).
     "default": [
-        *(
-            Suite(env_id, {"n_joints": n, **LOCAL_TASKS}, HUNDRED)
-            for env_id in ALL_IDS
-            for n in (3, 6)
-        ),
+        *(_local(env_id, n) for env_id in ALL_IDS for n in (3, 6)),
         Suite(ALL_IDS[0], {"n_joints": 6, "features": "image", **LOCAL_TASKS}, tuple(range(20))),
         Suite(ALL_IDS[0], {"n_joints": 2, "n_markers": 1}, HUNDRED),
         Suite(ALL_IDS[1], {"n_joints": 2, "n_markers": 1, "landmarks": "far"}, HUNDRED),

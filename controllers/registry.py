@@ -12,6 +12,7 @@ from controllers.base import Controller
 from controllers.broyden import BroydenController
 from controllers.ibvs import IBVSExactController, IBVSGoalController
 from controllers.pkm import PKMController
+from controllers.shipped_models import resolve_model
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
@@ -37,11 +38,12 @@ SB3_PREFIX = "sb3:"
 
 def make(name: str, env: gym.Env, **params: Any) -> Controller:
     """The controller ``name`` for ``env``; ValueError for unknown names or parameters.
-    ``"sb3:PATH"`` loads a stable-baselines3 model saved at PATH (``.zip``)."""
+    ``"sb3:PATH"`` loads a stable-baselines3 model saved at PATH (``.zip``), or the
+    shipped model of that name (``controllers.shipped_models``)."""
     if name.startswith(SB3_PREFIX):
         from controllers.learned import SB3Policy
 
-        return SB3Policy(env, name[len(SB3_PREFIX) :], **params)
+        return SB3Policy(env, str(resolve_model(name[len(SB3_PREFIX) :])), **params)
     cls = _lookup(name)
     unknown = set(params) - set(parameters(name))
     if unknown:

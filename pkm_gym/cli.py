@@ -31,6 +31,99 @@ def _render_model(args: argparse.Namespace) -> int:
     return 0
 
 
+DEFAULT_CONTROLLERS = "pkm,pkm[law=gradient],broyden,ibvs-exact,ibvs-goal"
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from benchmarks.demo import describe, run_demo
+
+    record = run_demo(args.out, args.seed, args.gif)
+    print(describe(record, args.out))
+    return 0
+
+
+def _suites(args: argparse.Namespace) -> list:
+    from benchmarks.suites import ad_hoc_suite, get_suite
+
+    if (args.suite is None) == (args.env is None):
+        raise ValueError("give either --suite NAME or --env ID (with --seeds)")
+    if args.suite is not None:
+        if args.env_kwargs or args.seeds:
+            raise ValueError("--env-kwargs and --seeds go with --env, not --suite")
+        return get_suite(args.suite)
+    return [ad_hoc_suite(args.env, args.env_kwargs or "", args.seeds or "0-9")]
+
+
+def _bench(args: argparse.Namespace) -> int:
+    import time
+
+    from benchmarks.episode import split_controller_list
+    from benchmarks.harness import run_benchmark, write_episodes, write_run_info
+    from benchmarks.report import write_report
+
+    suites = _suites(args)
+    specs = split_controller_list(args.controllers)
+    if not specs:
+        raise ValueError("--controllers is empty")
+    args.out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    records = run_benchmark(suites, specs, args.workers, progress=not args.quiet)
+    wall_s = time.perf_counter() - start
+    write_episodes(records, args.out / "episodes.jsonl")
+    write_report(records, args.out)
+    write_run_info(args.out / "run.json", suites, specs, args.workers or 0, wall_s)
+    print((args.out / "summary.md").read_text(), end="")
+    print(f"{len(records)} episodes in {wall_s:.0f} s; wrote {args.out}")
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    import json
+
+    from benchmarks.suites import ad_hoc_suite
+    from controllers.training import train
+
+    suite = ad_hoc_suite(args.env, args.env_kwargs or "", "0")
+    result = train(
+        args.algo,
+        suite.env_id,
+        suite.env_kwargs,
+        args.steps,
+        args.out,
+        seed=args.seed,
+        max_wall_s=args.max_wall_s,
+        progress=not args.quiet,
+    )
+    print(json.dumps({k: str(v) for k, v in vars(result).items()}, indent=2))
+    return 0
+
+
+def _video(args: argparse.Namespace) -> int:
+    from benchmarks.suites import ad_hoc_suite
+    from benchmarks.video_episode import record_video
+
+    suite = ad_hoc_suite(args.env, args.env_kwargs or "", str(args.seed))
+    record = record_video(suite, args.controller, args.seed, args.out, args.fps)
+    outcome = "solved" if record["success"] else f"failed ({record['failure']})"
+    print(
+        f"{record['suite']}, {args.controller}, seed {args.seed}: {outcome} in "
+        f"{record['iterations']} iterations, final error {record['final_px']:.2f} px; "
+        f"wrote {args.out}"
+    )
+    return 0
+
+
+def _add_env_arguments(parser: argparse.ArgumentParser, seeds: bool) -> None:
+    parser.add_argument(
+        "--env", required=not seeds, help="env id, e.g. pkm_gym/Puma560EyeToHand-v0"
+    )
+    parser.add_argument(
+        "--env-kwargs", default="", help="env kwargs as JSON, e.g. '{\"n_joints\": 3}'"
+    )
+    if seeds:
+        parser.add_argument("--seeds", help="seeds: 0-99, or 1,5,9 (default 0-9)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pkm-gym`` and its subcommands."""
     parser = argparse.ArgumentParser(prog="pkm-gym", description=__doc__)
@@ -56,6 +149,49 @@ def build_parser() -> argparse.ArgumentParser:
         "--seed", type=int, default=0, help="seed of the wrist_cam configuration search"
     )
     render.set_defaults(handler=_render_model)
+
+    demo = commands.add_parser(
+        "demo",
+        help="one PKM episode on the 6-joint PUMA 560 (fixed camera): video and plots",
+    )
+    demo.add_argument("--out", type=Path, default=Path("pkm-gym-demo"), help="output folder")
+    demo.add_argument("--seed", type=int, default=1, help="task seed")
+    demo.add_argument("--gif", action="store_true", help="also write demo.gif")
+    demo.set_defaults(handler=_demo)
+
+    bench = commands.add_parser(
+        "bench", help="score controllers on seeded tasks: table, plots, episodes.jsonl"
+    )
+    bench.add_argument("--suite", help="a named suite: smoke, default")
+    _add_env_arguments(bench, seeds=True)
+    bench.add_argument(
+        "--controllers",
+        default=DEFAULT_CONTROLLERS,
+        help="comma-separated: pkm, broyden, ibvs-exact, ibvs-goal, sb3:PATH_OR_NAME, "
+        f"with parameters as pkm[law=gradient,gain=0.5] (default {DEFAULT_CONTROLLERS})",
+    )
+    bench.add_argument("--out", type=Path, required=True, help="output folder")
+    bench.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    bench.add_argument("--quiet", action="store_true", help="no progress bar")
+    bench.set_defaults(handler=_bench)
+
+    train = commands.add_parser("train", help="train a stable-baselines3 policy on an env")
+    train.add_argument("--algo", choices=("sac", "ppo"), required=True)
+    _add_env_arguments(train, seeds=False)
+    train.add_argument("--steps", type=int, required=True, help="env steps to train for")
+    train.add_argument("--out", type=Path, required=True, help="output folder")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--max-wall-s", type=float, default=None, help="stop after this long")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(handler=_train)
+
+    video = commands.add_parser("video", help="one episode of a controller as mp4 or GIF")
+    _add_env_arguments(video, seeds=False)
+    video.add_argument("--controller", default="pkm", help="controller spec (see bench)")
+    video.add_argument("--seed", type=int, default=0, help="task seed")
+    video.add_argument("--out", type=Path, required=True, help="FILE.mp4 or FILE.gif")
+    video.add_argument("--fps", type=float, default=None, help="default: the env's")
+    video.set_defaults(handler=_video)
     return parser
 
 

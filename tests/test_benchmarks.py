@@ -1,0 +1,132 @@
+"""The benchmark harness, its CLI, episode videos and the demo, as a user runs them."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import cv2
+import pytest
+
+from benchmarks.episode import parse_controller, split_controller_list
+from benchmarks.harness import run_benchmark
+from benchmarks.suites import SUITES, Suite, ad_hoc_suite, parse_seeds
+from benchmarks.video_episode import record_video
+from pkm_gym.cli import main
+
+EPISODE_KEYS = {
+    "env",
+    "env_kwargs",
+    "controller",
+    "seed",
+    "success",
+    "iterations",
+    "final_px",
+    "joint_path_rad",
+    "failure",
+    "wall_ms_per_step",
+    "errors_px",
+    "jacobian_cosines",
+}
+SMALL = Suite("pkm_gym/Puma560EyeToHand-v0", {"n_joints": 3, "goal_radius": 0.5}, (0, 1, 2))
+
+
+def test_controller_specs_parse() -> None:
+    assert parse_controller("pkm") == ("pkm", {})
+    assert parse_controller("pkm[law=gradient,gain=0.5,reexplore=false]") == (
+        "pkm",
+        {"law": "gradient", "gain": 0.5, "reexplore": False},
+    )
+    assert split_controller_list("pkm[law=gradient,gain=2],broyden, sb3:a/b.zip") == [
+        "pkm[law=gradient,gain=2]",
+        "broyden",
+        "sb3:a/b.zip",
+    ]
+    with pytest.raises(ValueError, match="not key=value"):
+        parse_controller("pkm[gradient]")
+
+
+def test_seeds_and_ad_hoc_suites_parse() -> None:
+    assert parse_seeds("0-3,7") == (0, 1, 2, 3, 7)
+    for bad in ("a-b", "", "-3"):
+        with pytest.raises(ValueError, match="seeds"):
+            parse_seeds(bad)
+    with pytest.raises(ValueError, match="unknown env"):
+        ad_hoc_suite("pkm_gym/Nope-v0", "", "0")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        ad_hoc_suite("pkm_gym/Puma560EyeToHand-v0", "{n_joints: 3}", "0")
+
+
+def test_one_and_two_workers_give_the_same_episodes() -> None:
+    specs = ["pkm", "ibvs-goal"]
+    one = run_benchmark([SMALL], specs, workers=1, progress=False)
+    two = run_benchmark([SMALL], specs, workers=2, progress=False)
+    for record in one + two:
+        record.pop("wall_ms_per_step")
+    assert one == two
+    assert [(r["controller"], r["seed"]) for r in one] == [
+        (spec, seed) for spec in specs for seed in SMALL.seeds
+    ]
+
+
+def test_smoke_suite_from_the_command_line(tmp_path, capsys) -> None:
+    out = tmp_path / "smoke"
+    assert main(["bench", "--suite", "smoke", "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    records = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    for record in records:
+        assert set(record) >= EPISODE_KEYS
+        assert isinstance(record["success"], bool) and record["iterations"] >= 1
+        assert record["success"] == (record["failure"] is None)
+        assert len(record["errors_px"]) == record["iterations"] + 1
+    with open(out / "summary.csv") as file:
+        rows = list(csv.DictReader(file))
+    expected = split_controller_list("pkm,pkm[law=gradient],broyden,ibvs-exact,ibvs-goal")
+    expected += list(SUITES["smoke"][0].extra_controllers)
+    assert [row["controller"] for row in rows] == expected
+    episodes = {c: [r for r in records if r["controller"] == c] for c in expected}
+    for row in rows:
+        solved = [r for r in episodes[row["controller"]] if r["success"]]
+        assert float(row["success_rate"]) == len(solved) / len(episodes[row["controller"]])
+    assert rows[0]["success_rate"] == "1.0"  # pkm on easy tasks
+    for plot in ("error_vs_iteration.png", "success_vs_budget.png", "jacobian_tracking.png"):
+        assert cv2.imread(str(out / plot)) is not None
+    assert "| pkm |" in (out / "summary.md").read_text()
+    assert "episodes in" in capsys.readouterr().out
+
+
+def test_bad_controller_fails_before_writing(tmp_path, capsys) -> None:
+    out = tmp_path / "bench"
+    with pytest.raises(SystemExit):
+        main(["bench", "--suite", "smoke", "--controllers", "pkm,nope", "--out", str(out)])
+    assert "unknown controller 'nope'" in capsys.readouterr().err
+    assert not (out / "episodes.jsonl").exists()
+    with pytest.raises(SystemExit):
+        main(["bench", "--suite", "smoke", "--seeds", "0-3", "--out", str(out)])
+
+
+def test_video_decodes_to_one_frame_per_step(tmp_path) -> None:
+    path = tmp_path / "episode.mp4"
+    kwargs = {"n_joints": 3, "goal_radius": 0.3, "image_size": [320, 240]}
+    suite = Suite("pkm_gym/Puma560EyeToHand-v0", kwargs)
+    record = record_video(suite, "ibvs-exact", 0, path)
+    capture = cv2.VideoCapture(str(path))
+    frames = []
+    while True:
+        ok, frame = capture.read()
+        if not ok:
+            break
+        frames.append(frame)
+    assert len(frames) == record["iterations"] + 1
+    assert frames[0].shape == (240, 640, 3)  # task view beside scene view
+
+
+def test_demo_writes_video_plots_and_summary(tmp_path, capsys) -> None:
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out)]) == 0
+    record = json.loads((out / "demo_episode.json").read_text())
+    capture = cv2.VideoCapture(str(out / "demo.mp4"))
+    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == record["iterations"] + 1
+    for plot in ("demo_error.png", "demo_jacobian_tracking.png"):
+        assert cv2.imread(str(out / plot)) is not None
+    printed = capsys.readouterr().out
+    assert f"in {record['iterations']} iterations" in printed
