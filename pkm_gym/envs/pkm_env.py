@@ -34,6 +34,10 @@ TABLE_2_1_HELD = np.array([0.0, 0.0, np.pi / 2, 0.0, 0.0, 0.0])
 CAMERAS = {"eye_to_hand": "fixed_cam", "eye_in_hand": "wrist_cam"}
 STEP_SECONDS = 0.05  # simulated time of one env step, s (render_fps = 20)
 POSITION_SUBSTEPS = 25  # MuJoCo steps of 2 ms per env step in "position" control
+# Task sampling: draws for a start near a sampled goal before that goal is replaced, and
+# how many goals are tried.
+INIT_TRIES = 2_000
+GOAL_DRAWS = 10
 
 
 def _choice(name: str, value: Any, valid: tuple) -> Any:
@@ -163,6 +167,11 @@ class PKMEnv(gym.Env, EzPickle):
         self.active = np.arange(self.n_joints)
         self.held_q = TABLE_2_1_HELD.copy() if self.n_joints == 2 else np.zeros(6)
         self.q_low, self.q_high = self.robot.q_min.copy(), self.robot.q_max.copy()
+        if self.configuration == "eye_in_hand" and self.n_joints == 3:
+            # Wrist bent by J5 = 90 deg so the camera looks down at the board over more
+            # arm poses: of uniform arm poses, 5.2 % (PUMA) and 3.2 % (Js-10) see all
+            # four landmarks, against 0.17 % and 0.07 % with J5 = 0 (3000 draws each).
+            self.held_q[4] = np.pi / 2
         if self.landmarks == "far":
             # The report's example: J1 and J2 over a quarter revolution about the pose
             # that points the stretched arm (and camera) along y0 at the landmark.
@@ -388,7 +397,10 @@ class PKMEnv(gym.Env, EzPickle):
             self.model.cam_quat[self._cam_id] = out
 
     def _sample(
-        self, rng: np.random.Generator, bounds: tuple[np.ndarray, np.ndarray]
+        self,
+        rng: np.random.Generator,
+        bounds: tuple[np.ndarray, np.ndarray],
+        max_tries: int = 20_000,
     ) -> np.ndarray:
         return sample_viewed_configuration(
             self.robot,
@@ -403,7 +415,30 @@ class PKMEnv(gym.Env, EzPickle):
             min_camera_height=0.2 if self.configuration == "eye_in_hand" else -np.inf,
             bounds=bounds,
             line_of_sight=self.point_names != ["ee"],
-            max_tries=20_000,
+            max_tries=max_tries,
+        )
+
+    def _task(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        """Initial and goal configurations (rad, all 6): from ``options`` or sampled. A
+        sampled goal around which no start is found (``goal_radius`` near the edge of
+        the viewable set) is drawn again, up to ``GOAL_DRAWS`` times."""
+        rng = self.np_random
+        fixed_goal = "q_goal" in options
+        for _ in range(1 if fixed_goal else GOAL_DRAWS):
+            if fixed_goal:
+                q_goal = self._check_task_q("q_goal", options["q_goal"])
+            else:
+                q_goal = self._sample(rng, self._bounds())
+            if "q_init" in options:
+                return self._check_task_q("q_init", options["q_init"]), q_goal
+            try:
+                return self._sample(rng, self._bounds(q_goal), INIT_TRIES), q_goal
+            except RuntimeError:
+                continue
+        raise RuntimeError(
+            f"no start within goal_radius={self.goal_radius} rad of "
+            f"{'the given goal' if fixed_goal else f'{GOAL_DRAWS} sampled goals'} keeps "
+            "every feature in view"
         )
 
     def _bounds(self, centre: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -449,15 +484,7 @@ class PKMEnv(gym.Env, EzPickle):
             self._camera = PinholeCamera.from_mujoco(
                 self.model, self.data, self.camera_name, *self.image_size
             )
-        rng = self.np_random
-        if "q_goal" in options:
-            q_goal = self._check_task_q("q_goal", options["q_goal"])
-        else:
-            q_goal = self._sample(rng, self._bounds())
-        if "q_init" in options:
-            q_init = self._check_task_q("q_init", options["q_init"])
-        else:
-            q_init = self._sample(rng, self._bounds(q_goal))
+        q_init, q_goal = self._task(options)
         self.q_goal = q_goal
         self._set_q(self._goal_data, q_goal)
         goal_px, _, failure = self._features(self._goal_data)
