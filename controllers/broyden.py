@@ -32,7 +32,7 @@ class BroydenController(Controller):
     Parameters: gain (multiplies the step), damping (px/rad), rate (Broyden relaxation in
     (0, 1]), min_move (rad: moves shorter than this do not update J, since their feature
     change is mostly higher-order terms and noise), explore_step and explore_return as
-    for ``pkm``.
+    for ``pkm`` (and, like pkm's default, exploration keeps the features in view).
     """
 
     name = "broyden"
@@ -57,6 +57,7 @@ class BroydenController(Controller):
             self._q_high,
             self.max_step if explore_step is None else float(explore_step),
             explore_return,
+            image_size=tuple(env.unwrapped.image_size),
         )
 
     def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.view_keeping import border_distance
+
 
 class Exploration:
     """Plans the exploratory moves and fits the Jacobian (px/rad) to what they measured.
@@ -14,6 +16,11 @@ class Exploration:
     return). Every move, return moves included, is one pair (measured joint displacement
     w, feature change ds), and J is the least-squares fit of ds = J w over all pairs, so
     clipping at a limit or imperfect tracking is measured rather than assumed.
+
+    Given ``image_size``, exploration also keeps the features in view: a perturbation is
+    shortened so that the largest image shift per radian measured so far moves no point
+    more than half way to the border, and without ``return_to_start`` a perturbation
+    that leaves a point within ``border_px`` of the border is undone (one more step).
     """
 
     def __init__(
@@ -22,6 +29,8 @@ class Exploration:
         q_high: np.ndarray,
         delta: float,
         return_to_start: bool = True,
+        image_size: tuple[int, int] | None = None,
+        border_px: float = 20.0,
     ) -> None:
         if delta <= 0:
             raise ValueError(f"exploration step must be > 0 rad, got {delta}")
@@ -29,46 +38,73 @@ class Exploration:
         self.n_joints = len(self.q_low)
         self.delta = float(delta)
         self.return_to_start = bool(return_to_start)
-        self._plan: list[np.ndarray] = []
+        self.image_size = image_size
+        self.border_px = float(border_px)
+        self._pending: list[int] = []
+        self._undo: np.ndarray | None = None
+        self._undoing = False
         self._moves: list[np.ndarray] = []
         self._changes: list[np.ndarray] = []
         self._last: tuple[np.ndarray, np.ndarray] | None = None
-
-    @property
-    def n_steps(self) -> int:
-        """Env steps one exploration takes."""
-        return self.n_joints * (2 if self.return_to_start else 1)
+        self._signs = np.ones(self.n_joints)
 
     def start(self, s: np.ndarray, q: np.ndarray) -> None:
         """Begin at features ``s`` (px) and joint angles ``q`` (rad)."""
-        self._plan, self._moves, self._changes = [], [], []
-        self._last = (np.asarray(s, float).copy(), np.asarray(q, float).copy())
-        for i in range(self.n_joints):
-            room_up, room_down = self.q_high[i] - q[i], q[i] - self.q_low[i]
-            move = np.zeros(self.n_joints)
-            move[i] = self.delta if room_up >= room_down else -self.delta
-            self._plan.append(move)
-            if self.return_to_start:
-                self._plan.append(-move)
+        q = np.asarray(q, float)
+        self._pending, self._undo, self._undoing = list(range(self.n_joints)), None, False
+        self._moves, self._changes = [], []
+        self._last = (np.asarray(s, float).copy(), q.copy())
+        self._signs = np.where(self.q_high - q >= q - self.q_low, 1.0, -1.0)
 
     @property
     def done(self) -> bool:
-        return self._last is not None and not self._plan
+        return self._last is not None and not self._pending and self._undo is None
 
     def next_move(self) -> np.ndarray:
         """The joint displacement (rad) to command now."""
-        if not self._plan:
+        if self._undo is not None:
+            move, self._undo, self._undoing = self._undo, None, True
+            return move
+        if not self._pending:
             raise RuntimeError("exploration has no moves left; call start() first")
-        return self._plan.pop(0)
+        joint = self._pending.pop(0)
+        move = np.zeros(self.n_joints)
+        move[joint] = self._signs[joint] * self._safe_delta()
+        self._undoing = False
+        if self.return_to_start:
+            self._undo = -move
+        return move
+
+    def _safe_delta(self) -> float:
+        """``delta``, shortened where the shifts measured so far say it could carry a
+        point out of view."""
+        if self.image_size is None or not self._moves or self._last is None:
+            return self.delta
+        shifts = [
+            np.max(np.linalg.norm(ds.reshape(-1, 2), axis=1)) / max(np.max(np.abs(w)), 1e-12)
+            for w, ds in zip(self._moves, self._changes, strict=True)
+        ]
+        room = float(np.min(border_distance(self._last[0], self.image_size)))
+        largest_shift = max(shifts) * self.delta
+        if largest_shift <= room / 2:
+            return self.delta
+        return self.delta * max(room / 2, 0.0) / largest_shift or self.delta / 10
 
     def observe(self, s: np.ndarray, q: np.ndarray) -> None:
         """Record the features (px) and joint angles (rad) reached by the last move."""
         if self._last is None:
             raise RuntimeError("call start() before observe()")
         s, q = np.asarray(s, float), np.asarray(q, float)
-        self._moves.append(q - self._last[1])
+        move = q - self._last[1]
+        self._moves.append(move)
         self._changes.append(s - self._last[0])
         self._last = (s.copy(), q.copy())
+        near_border = (
+            self.image_size is not None
+            and np.min(border_distance(s, self.image_size)) < self.border_px
+        )
+        if near_border and self._undo is None and not self._undoing:
+            self._undo = -move
 
     def jacobian(self) -> np.ndarray:
         """Least-squares Jacobian (m, n) px/rad from the recorded moves."""

@@ -50,6 +50,8 @@ class PKMController(Controller):
         they saved: median 34.5 against 33 with it; see the closing note of the
         controllers issue.)
       boost_after: steps without a new best error (by 1 %) that count as a local minimum.
+      keep_in_view: exploration shortens or undoes moves that would carry features out
+        of the image (see ``Exploration``).
       boost_steps: full-length steps taken along ``_escape_direction`` once it fires
         (the gain is then unbounded: the step is the action bound).
     """
@@ -72,6 +74,7 @@ class PKMController(Controller):
         reexplore: bool = True,
         boost_after: int = 12,
         boost_steps: int = 3,
+        keep_in_view: bool = True,
     ) -> None:
         super().__init__(env)
         if law not in LAWS:
@@ -97,6 +100,7 @@ class PKMController(Controller):
             self._q_high,
             self.max_step if explore_step is None else float(explore_step),
             explore_return,
+            image_size=tuple(env.unwrapped.image_size) if keep_in_view else None,
         )
         n_features = int(env.observation_space["achieved_goal"].shape[0])
         self._square = n_features == self.n_joints

@@ -12,6 +12,7 @@ from filterpy.kalman import KalmanFilter
 import controllers
 from controllers.base import fit_to_step
 from controllers.broyden import broyden_update
+from controllers.exploration import Exploration
 from controllers.joint_limits import step_within_limits
 from controllers.kalman import FeatureJacobianFilter, transition_matrix
 from controllers.step_laws import (
@@ -265,3 +266,28 @@ def test_pkm_converges_on_noisy_image_features() -> None:
     for seed in range(2):
         info = run_episode(env, pkm, seed)
         assert info["is_success"], (seed, info["rms_px"], pkm.events)
+
+
+def test_exploration_shortens_and_undoes_moves_near_the_border() -> None:
+    """A feature 30 px from the right border, joints that shift it 400 px/rad: after the
+    first move the next is shortened to keep it in view, and a move that ends within the
+    border band is undone before the next joint is tried."""
+    jacobian = np.array([[400.0, 400.0, 0.0], [0.0, 0.0, 100.0]])
+    exploration = Exploration(
+        -np.ones(3), np.ones(3), 0.05, return_to_start=False, image_size=(640, 480)
+    )
+    s, q = np.array([610.0, 240.0]), np.zeros(3)
+    exploration.start(s, q)
+    moves = []
+    while not exploration.done:
+        move = exploration.next_move()
+        moves.append(move)
+        q, s = q + move, s + jacobian @ move
+        assert 0 < s[0] < 640
+        exploration.observe(s, q)
+    # +0.05 rad on J1 takes x to 630 px, inside the 20 px band: undone
+    np.testing.assert_allclose(moves[0], [0.05, 0, 0])
+    np.testing.assert_allclose(moves[1], [-0.05, 0, 0])
+    # J2 would shift x by the measured 20 px, more than half the 30 px of room: 15 px
+    np.testing.assert_allclose(moves[2], [0, 0.0375, 0])
+    np.testing.assert_allclose(exploration.jacobian(), jacobian, atol=1e-9)
