@@ -41,8 +41,10 @@ class Suite:
         parts += [f"{key}={value}" for key, value in sorted(kwargs.items())]
         return " ".join(parts)
 
-    def make_env(self) -> gym.Env:
-        return gym.make(self.env_id, **self.env_kwargs)
+    def make_env(self, **extra: Any) -> gym.Env:
+        """The env, with privileged info on unless the kwargs say otherwise: the harness
+        scores Jacobian estimates against it and the oracle baselines read it."""
+        return gym.make(self.env_id, **{"privileged_info": True, **self.env_kwargs, **extra})
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:

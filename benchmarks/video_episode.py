@@ -44,7 +44,7 @@ def record_video(
 ) -> dict[str, Any]:
     """Run one episode of controller ``spec`` on ``suite``'s env with ``seed``, writing
     its video to ``path`` (.mp4 or .gif) as it goes; returns the episode record."""
-    env = gym.make(suite.env_id, render_mode="rgb_array", **suite.env_kwargs)
+    env = suite.make_env(render_mode="rgb_array")
     try:
         controller = make_controller(spec, env)
         episode = Episode(env, controller, seed, keep_tangents=True)

@@ -78,3 +78,64 @@ class FeatureJacobianFilter:
     def jacobian(self) -> np.ndarray:
         """Estimated Jacobian (m, n) px/rad."""
         return self.kf.x[self.m :, 0].reshape(self.m, self.n).copy()
+
+
+class DecoupledFeatureJacobianFilter:
+    """The same filter, feature by feature. With Var(r), Var(v) and the initial P all
+    diagonal, feature j's block [s_j, row j of J] never couples to another's, and every
+    block's covariance follows the same recursion (it depends on w, alpha and the betas,
+    not on the measurements). So one (n+1) x (n+1) covariance and gain serve all m
+    features: O(m n + n^3) per step instead of O((m n)^3). Matches
+    ``FeatureJacobianFilter`` to rounding (the tests hold it to 1e-12)."""
+
+    def __init__(
+        self,
+        n_features: int,
+        n_joints: int,
+        alpha: float,
+        beta: float,
+        beta_s: float | None = None,
+    ) -> None:
+        beta_s = beta if beta_s is None else beta_s
+        if alpha <= 0 or beta < 0 or beta_s < 0:
+            raise ValueError(
+                f"need alpha > 0, beta >= 0, beta_s >= 0; got {alpha}, {beta}, {beta_s}"
+            )
+        self.m, self.n = int(n_features), int(n_joints)
+        self.alpha = float(alpha)
+        self._noise = np.diag(np.concatenate([[float(beta_s)], np.full(self.n, float(beta))]))
+        self._state = np.zeros((self.m, self.n + 1))  # row j: [s_j, dJ_j/dq]
+        self._covariance = np.eye(self.n + 1)
+
+    def start(self, s: np.ndarray, jacobian: np.ndarray, jacobian_variance: float) -> None:
+        """As ``FeatureJacobianFilter.start``."""
+        jacobian = np.asarray(jacobian, dtype=float)
+        if jacobian.shape != (self.m, self.n):
+            raise ValueError(f"jacobian must be {(self.m, self.n)}, got {jacobian.shape}")
+        self._state = np.hstack([np.asarray(s, float)[:, None], jacobian])
+        self._covariance = np.diag(
+            np.concatenate([[self.alpha], np.full(self.n, float(jacobian_variance))])
+        )
+
+    def update(self, w: np.ndarray, y: np.ndarray) -> None:
+        """As ``FeatureJacobianFilter.update``."""
+        transition = np.eye(self.n + 1)
+        transition[0, 1:] = w
+        self._state = self._state @ transition.T
+        covariance = transition @ self._covariance @ transition.T + self._noise
+        innovation_variance = covariance[0, 0] + self.alpha
+        gain = covariance[:, 0] / innovation_variance
+        self._state += np.outer(np.asarray(y, float) - self._state[:, 0], gain)
+        # Joseph form, as filterpy's update uses, so the two agree to rounding
+        keep = np.eye(self.n + 1)
+        keep[:, 0] -= gain
+        covariance = keep @ covariance @ keep.T + self.alpha * np.outer(gain, gain)
+        self._covariance = covariance
+
+    @property
+    def features(self) -> np.ndarray:
+        return self._state[:, 0].copy()
+
+    @property
+    def jacobian(self) -> np.ndarray:
+        return self._state[:, 1:].copy()

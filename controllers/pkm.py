@@ -12,10 +12,11 @@ import numpy as np
 
 from controllers.base import Controller, feature_vector, fit_to_step
 from controllers.exploration import Exploration
-from controllers.kalman import FeatureJacobianFilter
+from controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
 from controllers.step_laws import gauss_newton_step, gradient_step, split_step
 
 LAWS = ("gauss-newton", "gradient")
+KALMAN_FILTERS = {"decoupled": DecoupledFeatureJacobianFilter, "filterpy": FeatureJacobianFilter}
 
 
 def orientation_sign(previous: np.ndarray, jacobian: np.ndarray) -> float:
@@ -50,6 +51,8 @@ class PKMController(Controller):
         they saved: median 34.5 against 33 with it; see the closing note of the
         controllers issue.)
       boost_after: steps without a new best error (by 1 %) that count as a local minimum.
+      kalman: ``"decoupled"`` (one small filter shared by all features, fast) or
+        ``"filterpy"`` (the full filter; the same numbers, ~6x slower per update).
       keep_in_view: exploration shortens or undoes moves that would carry features out
         of the image (see ``Exploration``).
       boost_steps: full-length steps taken along ``_escape_direction`` once it fires
@@ -75,6 +78,7 @@ class PKMController(Controller):
         boost_after: int = 12,
         boost_steps: int = 3,
         keep_in_view: bool = True,
+        kalman: str = "decoupled",
     ) -> None:
         super().__init__(env)
         if law not in LAWS:
@@ -104,7 +108,9 @@ class PKMController(Controller):
         )
         n_features = int(env.observation_space["achieved_goal"].shape[0])
         self._square = n_features == self.n_joints
-        self.filter = FeatureJacobianFilter(n_features, self.n_joints, alpha, beta, beta_s)
+        if kalman not in KALMAN_FILTERS:
+            raise ValueError(f"kalman must be one of {tuple(KALMAN_FILTERS)}, got {kalman!r}")
+        self.filter = KALMAN_FILTERS[kalman](n_features, self.n_joints, alpha, beta, beta_s)
 
     # ----- steps ------------------------------------------------------------------------
     def _law_step(self, jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:

@@ -28,10 +28,9 @@ def gauss_newton_step(
     if damping == 0.0:
         step, *_ = np.linalg.lstsq(jacobian, error, rcond=None)
         return gain * step
-    n = jacobian.shape[1]
-    stacked = np.vstack([jacobian, damping * np.eye(n)])
-    step, *_ = np.linalg.lstsq(stacked, np.concatenate([error, np.zeros(n)]), rcond=None)
-    return gain * step
+    normal = jacobian.T @ jacobian
+    normal.flat[:: normal.shape[0] + 1] += damping * damping
+    return gain * np.linalg.solve(normal, jacobian.T @ error)
 
 
 def centring_operator(n_points: int) -> np.ndarray:

@@ -15,7 +15,10 @@ import mujoco
 import numpy as np
 
 # MuJoCo cameras look along their -z with y up; flipping y and z gives the frame above.
-_MUJOCO_TO_OPTICAL = np.diag([1.0, -1.0, -1.0])
+# MuJoCo's camera frame (x right, y up, z back) to the optical one (x right, y down, z
+# forward): negate y and z.
+MUJOCO_TO_OPTICAL_AXES = np.array([1.0, -1.0, -1.0])
+_MUJOCO_TO_OPTICAL = np.diag(MUJOCO_TO_OPTICAL_AXES)
 
 
 def euler_zxz(phi: float, theta: float, psi: float) -> np.ndarray:

@@ -14,7 +14,11 @@ from controllers.base import fit_to_step
 from controllers.broyden import broyden_update
 from controllers.exploration import Exploration
 from controllers.joint_limits import step_within_limits
-from controllers.kalman import FeatureJacobianFilter, transition_matrix
+from controllers.kalman import (
+    DecoupledFeatureJacobianFilter,
+    FeatureJacobianFilter,
+    transition_matrix,
+)
 from controllers.step_laws import (
     centring_operator,
     gauss_newton_step,
@@ -30,6 +34,11 @@ ENV_IDS = [
     "pkm_gym/Js10EyeToHand-v0",
     "pkm_gym/Js10EyeInHand-v0",
 ]
+
+
+def make_env(env_id: str, **kwargs) -> gym.Env:
+    """The env with privileged info (exact Jacobian) for the checks and the oracles."""
+    return gym.make(env_id, privileged_info=True, **kwargs)
 
 
 def run_episode(env: gym.Env, controller, seed: int = 0, options=None, on_step=None) -> dict:
@@ -137,9 +146,35 @@ def test_kalman_filter_matches_a_plain_filterpy_filter() -> None:
     np.testing.assert_allclose(ours.jacobian, plain.x[m:, 0].reshape(m, n), rtol=1e-12)
 
 
+def test_decoupled_filter_matches_the_full_filterpy_filter() -> None:
+    m, n = 8, 6
+    rng = np.random.default_rng(5)
+    full = FeatureJacobianFilter(m, n, 0.01, 1000.0, beta_s=0.0)
+    fast = DecoupledFeatureJacobianFilter(m, n, 0.01, 1000.0, beta_s=0.0)
+    s0, j0 = rng.normal(size=m) * 100, rng.normal(size=(m, n)) * 300
+    full.start(s0, j0, 1000.0)
+    fast.start(s0, j0, 1000.0)
+    for _ in range(100):
+        w, y = rng.normal(size=n) * 0.05, rng.normal(size=m) * 100
+        full.update(w, y)
+        fast.update(w, y)
+        np.testing.assert_allclose(fast.jacobian, full.jacobian, rtol=1e-12, atol=1e-12 * 300)
+        np.testing.assert_allclose(fast.features, full.features, rtol=1e-12, atol=1e-12 * 100)
+
+
+def test_pkm_acts_the_same_with_either_filter() -> None:
+    env = make_env(PUMA_E2H, goal_radius=1.0)
+    actions: dict[str, list[np.ndarray]] = {"decoupled": [], "filterpy": []}
+    for kalman, taken in actions.items():
+        pkm = controllers.make("pkm", env, kalman=kalman)
+        run_episode(env, pkm, 2, on_step=lambda controller, action, info, t=taken: t.append(action))
+    assert len(actions["decoupled"]) == len(actions["filterpy"]) > 6
+    np.testing.assert_allclose(actions["decoupled"], actions["filterpy"], atol=1e-6)
+
+
 # ----- registry -----------------------------------------------------------------------
 def test_make_rejects_unknown_names_and_parameters() -> None:
-    env = gym.make(PUMA_E2H)
+    env = make_env(PUMA_E2H)
     with pytest.raises(ValueError, match="valid: broyden, ibvs-exact, ibvs-goal, pkm"):
         controllers.make("pid", env)
     with pytest.raises(ValueError, match="unknown parameters \\['gamma'\\]"):
@@ -147,13 +182,13 @@ def test_make_rejects_unknown_names_and_parameters() -> None:
     with pytest.raises(ValueError, match="law must be one of"):
         controllers.make("pkm", env, law="newton")
     with pytest.raises(ValueError, match="needs 6 joints"):
-        controllers.make("pkm", gym.make(PUMA_E2H, n_joints=3), split=True)
+        controllers.make("pkm", make_env(PUMA_E2H, n_joints=3), split=True)
     with pytest.raises(ValueError, match="not a pkm-gym env"):
         controllers.make("pkm", gym.make("CartPole-v1"))
 
 
 def test_oracles_need_privileged_info() -> None:
-    env = gym.make(PUMA_E2H, privileged_info=False)
+    env = gym.make(PUMA_E2H)  # privileged_info is off by default
     obs, info = env.reset(seed=0)
     with pytest.raises(ValueError, match="privileged_info=True"):
         controllers.make("ibvs-exact", env).reset(obs, info)
@@ -161,7 +196,7 @@ def test_oracles_need_privileged_info() -> None:
 
 # ----- against the env ----------------------------------------------------------------
 def exploration_error(explore_step: float) -> float:
-    env = gym.make(PUMA_E2H, goal_radius=1.0)
+    env = make_env(PUMA_E2H, goal_radius=1.0)
     pkm = controllers.make("pkm", env, explore_step=explore_step, explore_return=True)
     obs, info = env.reset(seed=5)
     exact = info["privileged_jacobian"]
@@ -184,7 +219,7 @@ def test_exploration_estimate_has_finite_difference_accuracy() -> None:
 
 
 def test_kalman_estimate_tracks_the_exact_jacobian_along_the_path() -> None:
-    env = gym.make(PUMA_E2H, goal_radius=1.0)
+    env = make_env(PUMA_E2H, goal_radius=1.0)
     pkm = controllers.make("pkm", env)
     cosines: list[float] = []
 
@@ -203,7 +238,7 @@ def test_kalman_estimate_tracks_the_exact_jacobian_along_the_path() -> None:
 @pytest.mark.parametrize("env_id", ENV_IDS)
 @pytest.mark.parametrize("name", sorted(controllers.CONTROLLERS))
 def test_controller_solves_easy_tasks(env_id: str, name: str) -> None:
-    env = gym.make(env_id, n_joints=3, goal_radius=0.3)
+    env = make_env(env_id, n_joints=3, goal_radius=0.3)
     controller = controllers.make(name, env)
     for seed in range(3):
         info = run_episode(env, controller, seed)
@@ -228,7 +263,7 @@ LIMIT_TRAP_START = np.array([0.158, 0.37])
 
 
 def test_crossing_the_crease_triggers_reexploration_and_succeeds() -> None:
-    env = gym.make(PUMA_E2H, n_joints=2, n_markers=1)
+    env = make_env(PUMA_E2H, n_joints=2, n_markers=1)
     pkm = controllers.make("pkm", env)
     info = run_episode(env, pkm, options={"q_init": CREASE_START, "q_goal": CREASE_GOAL})
     assert _det_sign(env, CREASE_START) != _det_sign(env, CREASE_GOAL)
@@ -238,7 +273,7 @@ def test_crossing_the_crease_triggers_reexploration_and_succeeds() -> None:
 
 
 def test_local_minimum_triggers_the_gain_boost() -> None:
-    env = gym.make(PUMA_E2H, n_joints=2, n_markers=1)
+    env = make_env(PUMA_E2H, n_joints=2, n_markers=1)
     pkm = controllers.make("pkm", env)
     phases: list[str] = []
     run_episode(
@@ -254,7 +289,7 @@ def test_local_minimum_triggers_the_gain_boost() -> None:
 
 def test_pkm_converges_on_noisy_image_features() -> None:
     noise = 0.3
-    env = gym.make(
+    env = make_env(
         PUMA_E2H,
         n_joints=3,
         features="image",

@@ -109,7 +109,7 @@ def test_image_features_agree_with_model_features(env_id) -> None:
 @pytest.mark.parametrize("env_id", IDS)
 def test_privileged_jacobian_matches_finite_differences(env_id) -> None:
     for kwargs in ({}, _variants(env_id)[3]):
-        env = gym.make(env_id, **kwargs).unwrapped
+        env = gym.make(env_id, privileged_info=True, **kwargs).unwrapped
         _, info = env.reset(seed=1)
         q0 = env.data.qpos.copy()
         h = 1e-6
@@ -223,3 +223,27 @@ def test_camera_jitter_moves_the_goal_image_reproducibly() -> None:
     _, info_c = again.reset(seed=7, options=q)
     assert np.abs(info_a["goal_px"] - info_b["goal_px"]).max() > 1.0
     np.testing.assert_array_equal(info_b["goal_px"], info_c["goal_px"])
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_fast_projection_matches_the_camera_model(env_id) -> None:
+    """The step's projection equals PinholeCamera.project to 1e-12 (relative)."""
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = env.data.qpos.copy()
+        q[env.active] += rng.uniform(-0.3, 0.3, env.n_joints)
+        env._set_q(env.data, np.clip(q, env.q_low, env.q_high))
+        fast_pixels, fast_depths = env._project_sites(env.data)
+        pixels, depths = env._model_features(env.data)
+        np.testing.assert_allclose(fast_pixels, pixels, rtol=1e-12)
+        np.testing.assert_allclose(fast_depths, depths, rtol=1e-12)
+
+
+def test_privileged_info_is_off_unless_asked_for() -> None:
+    _, info = gym.make("pkm_gym/Puma560EyeToHand-v0").reset(seed=0)
+    assert not [key for key in info if key.startswith("privileged")]
+    _, info = gym.make("pkm_gym/Puma560EyeToHand-v0", privileged_info=True).reset(seed=0)
+    assert info["privileged_jacobian"].shape == (8, 6)
+    assert info["privileged_goal_jacobian"].shape == (8, 6)

@@ -17,7 +17,7 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from pkm_gym.assets import load_model
-from pkm_gym.camera import PinholeCamera, focal_from_fovy
+from pkm_gym.camera import MUJOCO_TO_OPTICAL_AXES, PinholeCamera, focal_from_fovy
 from pkm_gym.features import detect_markers
 from pkm_gym.kinematics import forward_kinematics, geometric_jacobian, get_robot, point_jacobian
 from pkm_gym.mjcf_builder import (
@@ -82,7 +82,7 @@ class PKMEnv(gym.Env, EzPickle):
         render_mode: str | None = None,
         render_camera: str = "task",
         render_overlay: bool = True,
-        privileged_info: bool = True,
+        privileged_info: bool = False,
     ) -> None:
         EzPickle.__init__(
             self,
@@ -183,6 +183,10 @@ class PKMEnv(gym.Env, EzPickle):
 
         self.point_names, self.hidden_groups = self._tracked_points()
         self._site_ids = [self.model.site(name).id for name in self.point_names]
+        contiguous = self._site_ids == list(range(self._site_ids[0], self._site_ids[-1] + 1))
+        self._site_rows = (
+            slice(self._site_ids[0], self._site_ids[-1] + 1) if contiguous else self._site_ids
+        )
         self._site_local = self.model.site_pos[self._site_ids].copy()
         self.n_features = 2 * self.n_points
         self._focal = focal_from_fovy(float(self.model.cam_fovy[self._cam_id]), height)
@@ -190,6 +194,14 @@ class PKMEnv(gym.Env, EzPickle):
         mujoco.mj_kinematics(self.model, self.data)
         self._landmarks_world = self.data.site_xpos[self._site_ids].copy()
         self._scale = np.tile([width / 2.0, height / 2.0], self.n_points)
+        self._inverse_scale = 1.0 / self._scale
+        self._image_corner = np.array([float(width), float(height)])
+        self._principal_point = self._image_corner / 2.0
+        self._reward_scale = 1.0 / (np.hypot(width, height) / 2.0)
+        span = self.q_high[self.active] - self.q_low[self.active]
+        self._q_gain = 2.0 / np.maximum(span, 1e-12)
+        self._q_offset = self.q_low[self.active] * self._q_gain + 1.0
+        self._fixed_view: tuple[np.ndarray, np.ndarray] | None = None
 
         self.action_space = spaces.Box(-1.0, 1.0, (self.n_joints,), np.float32)
         obs_size = self.n_features + self.n_joints + self.n_points
@@ -207,7 +219,9 @@ class PKMEnv(gym.Env, EzPickle):
         self.goal_px = np.zeros(self.n_features)
         self.features_px = np.zeros(self.n_features)
         self.q_goal = np.zeros(6)
-        self._visible = np.ones(self.n_points, dtype=bool)
+        self._visible = np.ones(self.n_points)
+        self._achieved = np.zeros(self.n_features)
+        self._desired = np.zeros(self.n_features)
 
     # ----- set-up helpers -------------------------------------------------------------
     def _tracked_points(self) -> tuple[list[str], tuple[int, ...]]:
@@ -241,14 +255,31 @@ class PKMEnv(gym.Env, EzPickle):
         return PinholeCamera.from_mujoco(self.model, data, self.camera_name, *self.image_size)
 
     def _model_features(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """Projected pixels (k, 2) and depths (k,) of the tracked sites."""
+        """Projected pixels (k, 2) and depths (k,) of the tracked sites (the reference:
+        ``PinholeCamera.project``)."""
         return self._camera_model(data).project(data.site_xpos[self._site_ids])
+
+    def _project_sites(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The same numbers as ``_model_features`` with a few numpy calls: points in the
+        camera's optical frame are ((p - c) @ R_mj) * (1, -1, -1), with R_mj the MuJoCo
+        camera frame (x right, y up, z back) in world axes and c its centre."""
+        if self._fixed_view is not None:
+            rotation_t, centre = self._fixed_view
+        else:
+            rotation_t = data.cam_xmat[self._cam_id].reshape(3, 3) * MUJOCO_TO_OPTICAL_AXES
+            centre = data.cam_xpos[self._cam_id]
+        points = (data.site_xpos[self._site_rows] - centre) @ rotation_t
+        depths = points[:, 2]
+        if (depths <= 0).any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                pixels = self._focal * points[:, :2] / depths[:, None] + self._principal_point
+            return pixels, depths
+        return self._focal * points[:, :2] / depths[:, None] + self._principal_point, depths
 
     def _features(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, str | None]:
         """Pixel features (2k,), visibility (k,), and a failure reason or None."""
-        cam = self._camera_model(data)
-        pixels, depths = cam.project(data.site_xpos[self._site_ids])
-        if np.any(depths <= 0):
+        pixels, depths = self._project_sites(data)
+        if (depths <= 0).any():
             return np.nan_to_num(pixels.ravel()), depths > 0, "behind_camera"
         if self.feature_source == "image":
             detection = detect_markers(
@@ -260,7 +291,7 @@ class PKMEnv(gym.Env, EzPickle):
             pixels = detection.centroids
         if self.pixel_noise > 0:
             pixels = pixels + self.np_random.normal(0.0, self.pixel_noise, pixels.shape)
-        inside = cam.in_image(pixels, np.ones(len(pixels)))
+        inside = ((pixels >= 0.0) & (pixels <= self._image_corner)).all(axis=1)
         failure = None if inside.all() else "left_image"
         return pixels.ravel(), inside, failure
 
@@ -316,19 +347,18 @@ class PKMEnv(gym.Env, EzPickle):
 
     # ----- Gymnasium API ------------------------------------------------------------------
     def _normalise(self, pixels: np.ndarray) -> np.ndarray:
-        return np.clip(pixels / self._scale - 1.0, -1.0, 1.0)
+        """Pixels (2k,) to [-1, 1] by the image size."""
+        return np.minimum(np.maximum(pixels * self._inverse_scale - 1.0, -1.0), 1.0)
 
     def _observation(self) -> dict[str, np.ndarray]:
-        q = self.data.qpos[self.active]
-        low, high = self.q_low[self.active], self.q_high[self.active]
-        q_norm = np.clip(2.0 * (q - low) / np.maximum(high - low, 1e-12) - 1.0, -1.0, 1.0)
-        achieved = self._normalise(self.features_px)
+        q_norm = self.data.qpos[: self.n_joints] * self._q_gain - self._q_offset
+        q_norm = np.minimum(np.maximum(q_norm, -1.0), 1.0)
+        achieved = self._achieved
         obs = {
-            "observation": np.concatenate([achieved, q_norm, self._visible.astype(float)]),
-            "achieved_goal": achieved,
-            "desired_goal": self._normalise(self.goal_px),
+            "observation": np.concatenate([achieved, q_norm, self._visible]).astype(np.float32),
+            "achieved_goal": achieved.astype(np.float32),
+            "desired_goal": self._desired.astype(np.float32),
         }
-        obs = {key: value.astype(np.float32) for key, value in obs.items()}
         if self.image_obs:
             renderer = self._get_renderer()
             set_render_quality(self.model, video=False)
@@ -339,27 +369,35 @@ class PKMEnv(gym.Env, EzPickle):
         """RMS over the points of the pixel distance between normalised feature sets
         (batches allowed: the last axis holds the features)."""
         diff = (np.asarray(achieved) - np.asarray(desired)) * self._scale
-        return np.sqrt(np.sum(diff**2, axis=-1) / self.n_points)
+        return np.sqrt((diff * diff).sum(axis=-1) / self.n_points)
+
+    def _reward_from_rms(self, rms_px: np.ndarray) -> np.ndarray:
+        if self.reward_type == "sparse":
+            return -(rms_px > self.success_px).astype(np.float32)
+        return -(rms_px * self._reward_scale).astype(np.float32)
 
     def compute_reward(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray:
         """Dense: minus the RMS point error in normalised image units; sparse: -1 where the
         RMS point error exceeds ``success_px``, else 0. Works on batches."""
-        rms_px = self._rms_px(achieved_goal, desired_goal)
-        if self.reward_type == "sparse":
-            return -(rms_px > self.success_px).astype(np.float32)
-        return -(rms_px / (np.hypot(*self.image_size) / 2.0)).astype(np.float32)
+        return self._reward_from_rms(self._rms_px(achieved_goal, desired_goal))
 
-    def _info(self, failure: str | None, clipped: bool) -> dict[str, Any]:
-        rms_px = float(
-            self._rms_px(self._normalise(self.features_px), self._normalise(self.goal_px))
-        )
+    def _observed_rms(self, obs: dict[str, np.ndarray]) -> float:
+        return float(self._rms_px(obs["achieved_goal"], obs["desired_goal"]))
+
+    def _set_features(self, features: np.ndarray, visible: np.ndarray) -> None:
+        self.features_px, self._visible = features, visible.astype(float)
+        self._achieved = self._normalise(features)
+
+    def _info(self, failure: str | None, clipped: bool, rms_px: float) -> dict[str, Any]:
+        """``rms_px``: the RMS point error of the observation's normalised features, the
+        number ``compute_reward`` sees."""
         info: dict[str, Any] = {
             "features_px": self.features_px.reshape(-1, 2).copy(),
             "goal_px": self.goal_px.reshape(-1, 2).copy(),
             "rms_px": rms_px,
-            "is_success": bool(failure is None and rms_px <= self.success_px),
+            "is_success": failure is None and rms_px <= self.success_px,
             "failure": failure,
             "joint_limit": clipped,
         }
@@ -478,11 +516,15 @@ class PKMEnv(gym.Env, EzPickle):
             raise ValueError(f"unknown reset options {sorted(unknown)}; known: q_init, q_goal")
         self._jitter_camera()
         mujoco.mj_camlight(self.model, self.data)
-        self._camera = None
+        self._camera, self._fixed_view = None, None
         self._set_q(self.data, self.held_q)
         if self.configuration == "eye_to_hand":
             self._camera = PinholeCamera.from_mujoco(
                 self.model, self.data, self.camera_name, *self.image_size
+            )
+            self._fixed_view = (
+                self.data.cam_xmat[self._cam_id].reshape(3, 3) * MUJOCO_TO_OPTICAL_AXES,
+                self.data.cam_xpos[self._cam_id].copy(),
             )
         q_init, q_goal = self._task(options)
         self.q_goal = q_goal
@@ -491,25 +533,28 @@ class PKMEnv(gym.Env, EzPickle):
         if failure is not None:
             raise ValueError(f"goal features unusable: {failure}")
         self.goal_px = goal_px
+        self._desired = self._normalise(goal_px)
         self._set_q(self.data, q_init)
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = q_init
-        self.features_px, self._visible, failure = self._features(self.data)
-        info = self._info(failure, False)
+        features, visible, failure = self._features(self.data)
+        self._set_features(features, visible)
+        obs = self._observation()
+        info = self._info(failure, False, self._observed_rms(obs))
         if self.privileged_info:
             info["privileged_goal_jacobian"] = self.feature_jacobian(q_goal)
-        return self._observation(), info
+        return obs, info
 
     def step(self, action: np.ndarray):
         action = np.asarray(action, dtype=float)
         if action.shape != (self.n_joints,):
             raise ValueError(f"action must have shape ({self.n_joints},), got {action.shape}")
-        if not np.all(np.isfinite(action)):
+        if not np.isfinite(action).all():
             raise ValueError(f"action must be finite, got {action.tolist()}")
         target = self.data.qpos.copy() if self.control == "kinematic" else self.data.ctrl.copy()
-        target[self.active] += self.action_to_radians(action)
-        clipped_target = np.clip(target, self.q_low, self.q_high)
-        clipped = bool(np.any(clipped_target != target))
+        target[self.active] += np.minimum(np.maximum(action, -1.0), 1.0) * self.max_step
+        clipped_target = np.minimum(np.maximum(target, self.q_low), self.q_high)
+        clipped = bool((clipped_target != target).any())
         if self.control == "kinematic":
             self._set_q(self.data, clipped_target)
         else:
@@ -518,10 +563,12 @@ class PKMEnv(gym.Env, EzPickle):
                 mujoco.mj_step(self.model, self.data)
             mujoco.mj_kinematics(self.model, self.data)
             mujoco.mj_camlight(self.model, self.data)
-        self.features_px, self._visible, failure = self._features(self.data)
+        features, visible, failure = self._features(self.data)
+        self._set_features(features, visible)
         obs = self._observation()
-        info = self._info(failure, clipped)
-        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        rms_px = self._observed_rms(obs)
+        info = self._info(failure, clipped, rms_px)
+        reward = float(self._reward_from_rms(np.float64(rms_px)))
         terminated = failure is not None or (self.terminate_on_success and info["is_success"])
         return obs, reward, terminated, False, info
 
