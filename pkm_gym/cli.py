@@ -113,6 +113,15 @@ def _video(args: argparse.Namespace) -> int:
     return 0
 
 
+def _perf(args: argparse.Namespace) -> int:
+    from benchmarks.perf import run_perf, table
+
+    result = run_perf(args.out, args.quick, progress=not args.quiet)
+    print(table(result), end="")
+    print(f"{result['machine']}; wrote {args.out}")
+    return 0
+
+
 def _add_env_arguments(parser: argparse.ArgumentParser, seeds: bool) -> None:
     parser.add_argument(
         "--env", required=not seeds, help="env id, e.g. pkm_gym/Puma560EyeToHand-v0"
@@ -192,6 +201,12 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--out", type=Path, required=True, help="FILE.mp4 or FILE.gif")
     video.add_argument("--fps", type=float, default=None, help="default: the env's")
     video.set_defaults(handler=_video)
+
+    perf = commands.add_parser("perf", help="throughput side by side: env, bare loop, Reacher")
+    perf.add_argument("--out", type=Path, default=Path("perf.json"), help="JSON file to write")
+    perf.add_argument("--quick", action="store_true", help="few steps (a smoke run)")
+    perf.add_argument("--quiet", action="store_true", help="no progress bar")
+    perf.set_defaults(handler=_perf)
     return parser
 
 
