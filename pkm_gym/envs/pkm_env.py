@@ -201,6 +201,8 @@ class PKMEnv(gym.Env, EzPickle):
         span = self.q_high[self.active] - self.q_low[self.active]
         self._q_gain = 2.0 / np.maximum(span, 1e-12)
         self._q_offset = self.q_low[self.active] * self._q_gain + 1.0
+        self._active_low = self.q_low[: self.n_joints].copy()
+        self._active_high = self.q_high[: self.n_joints].copy()
         self._fixed_view: tuple[np.ndarray, np.ndarray] | None = None
 
         self.action_space = spaces.Box(-1.0, 1.0, (self.n_joints,), np.float32)
@@ -220,6 +222,7 @@ class PKMEnv(gym.Env, EzPickle):
         self.features_px = np.zeros(self.n_features)
         self.q_goal = np.zeros(6)
         self._visible = np.ones(self.n_points)
+        self._all_visible = np.ones(self.n_points, dtype=bool)
         self._achieved = np.zeros(self.n_features)
         self._desired = np.zeros(self.n_features)
 
@@ -260,21 +263,23 @@ class PKMEnv(gym.Env, EzPickle):
         return self._camera_model(data).project(data.site_xpos[self._site_ids])
 
     def _project_sites(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """The same numbers as ``_model_features`` with a few numpy calls: points in the
-        camera's optical frame are ((p - c) @ R_mj) * (1, -1, -1), with R_mj the MuJoCo
-        camera frame (x right, y up, z back) in world axes and c its centre."""
+        """The same numbers as ``_model_features`` with a few numpy calls. Fixed camera:
+        homogeneous pixels [Z u, Z v, Z] = p @ M^T + b with M = K R and b = K t fixed at
+        reset. Wrist camera: optical-frame points ((p - c) @ R_mj) * (1, -1, -1), R_mj the
+        MuJoCo camera frame (x right, y up, z back) in world axes, c its centre."""
+        points = data.site_xpos[self._site_rows]
         if self._fixed_view is not None:
-            rotation_t, centre = self._fixed_view
-        else:
-            rotation_t = data.cam_xmat[self._cam_id].reshape(3, 3) * MUJOCO_TO_OPTICAL_AXES
-            centre = data.cam_xpos[self._cam_id]
-        points = (data.site_xpos[self._site_rows] - centre) @ rotation_t
-        depths = points[:, 2]
-        if (depths <= 0).any():
+            projection_t, offset = self._fixed_view
+            homogeneous = points @ projection_t + offset
+            depths = homogeneous[:, 2]
             with np.errstate(divide="ignore", invalid="ignore"):
-                pixels = self._focal * points[:, :2] / depths[:, None] + self._principal_point
-            return pixels, depths
-        return self._focal * points[:, :2] / depths[:, None] + self._principal_point, depths
+                return homogeneous[:, :2] / homogeneous[:, 2:], depths
+        rotation_t = data.cam_xmat[self._cam_id].reshape(3, 3) * MUJOCO_TO_OPTICAL_AXES
+        camera_points = (points - data.cam_xpos[self._cam_id]) @ rotation_t
+        depths = camera_points[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pixels = self._focal * camera_points[:, :2] / depths[:, None] + self._principal_point
+        return pixels, depths
 
     def _features(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, str | None]:
         """Pixel features (2k,), visibility (k,), and a failure reason or None."""
@@ -291,9 +296,10 @@ class PKMEnv(gym.Env, EzPickle):
             pixels = detection.centroids
         if self.pixel_noise > 0:
             pixels = pixels + self.np_random.normal(0.0, self.pixel_noise, pixels.shape)
+        if pixels.min() >= 0.0 and (pixels <= self._image_corner).all():
+            return pixels.ravel(), self._all_visible, None
         inside = ((pixels >= 0.0) & (pixels <= self._image_corner)).all(axis=1)
-        failure = None if inside.all() else "left_image"
-        return pixels.ravel(), inside, failure
+        return pixels.ravel(), inside, "left_image"
 
     def _feature_frame(self, data: mujoco.MjData) -> np.ndarray:
         renderer = self._get_renderer()
@@ -355,7 +361,7 @@ class PKMEnv(gym.Env, EzPickle):
         q_norm = np.minimum(np.maximum(q_norm, -1.0), 1.0)
         achieved = self._achieved
         obs = {
-            "observation": np.concatenate([achieved, q_norm, self._visible]).astype(np.float32),
+            "observation": np.concatenate([achieved, q_norm, self._visible], dtype=np.float32),
             "achieved_goal": achieved.astype(np.float32),
             "desired_goal": self._desired.astype(np.float32),
         }
@@ -522,10 +528,15 @@ class PKMEnv(gym.Env, EzPickle):
             self._camera = PinholeCamera.from_mujoco(
                 self.model, self.data, self.camera_name, *self.image_size
             )
-            self._fixed_view = (
-                self.data.cam_xmat[self._cam_id].reshape(3, 3) * MUJOCO_TO_OPTICAL_AXES,
-                self.data.cam_xpos[self._cam_id].copy(),
+            intrinsics = np.array(
+                [
+                    [self._focal, 0.0, self._principal_point[0]],
+                    [0.0, self._focal, self._principal_point[1]],
+                    [0.0, 0.0, 1.0],
+                ]
             )
+            projection = intrinsics @ self._camera.rotation
+            self._fixed_view = (projection.T.copy(), intrinsics @ self._camera.translation)
         q_init, q_goal = self._task(options)
         self.q_goal = q_goal
         self._set_q(self._goal_data, q_goal)
@@ -551,14 +562,17 @@ class PKMEnv(gym.Env, EzPickle):
             raise ValueError(f"action must have shape ({self.n_joints},), got {action.shape}")
         if not np.isfinite(action).all():
             raise ValueError(f"action must be finite, got {action.tolist()}")
-        target = self.data.qpos.copy() if self.control == "kinematic" else self.data.ctrl.copy()
-        target[self.active] += np.minimum(np.maximum(action, -1.0), 1.0) * self.max_step
-        clipped_target = np.minimum(np.maximum(target, self.q_low), self.q_high)
-        clipped = bool((clipped_target != target).any())
+        n = self.n_joints
+        commanded = self.data.qpos if self.control == "kinematic" else self.data.ctrl
+        target = commanded[:n] + np.minimum(np.maximum(action, -1.0), 1.0) * self.max_step
+        limited = np.minimum(np.maximum(target, self._active_low), self._active_high)
+        clipped = bool((limited != target).any())
+        commanded[:n] = limited
         if self.control == "kinematic":
-            self._set_q(self.data, clipped_target)
+            mujoco.mj_kinematics(self.model, self.data)
+            if self._fixed_view is None:  # the wrist camera moved
+                mujoco.mj_camlight(self.model, self.data)
         else:
-            self.data.ctrl[:] = clipped_target
             for _ in range(POSITION_SUBSTEPS):
                 mujoco.mj_step(self.model, self.data)
             mujoco.mj_kinematics(self.model, self.data)
