@@ -122,6 +122,17 @@ def _perf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _figures(args: argparse.Namespace) -> int:
+    from benchmarks.figures import make_figures
+
+    checks = make_figures(args.out, quick=args.quick)
+    for check in checks:
+        print(f"{'holds' if check.holds else 'FAILS'}  {check.figure}: {check.measured}")
+    held = sum(check.holds for check in checks)
+    print(f"{held} of {len(checks)} checks hold; wrote {args.out / 'figures.md'}")
+    return 0
+
+
 def _add_env_arguments(parser: argparse.ArgumentParser, seeds: bool) -> None:
     parser.add_argument(
         "--env", required=not seeds, help="env id, e.g. pkm_gym/Puma560EyeToHand-v0"
@@ -207,6 +218,13 @@ def build_parser() -> argparse.ArgumentParser:
     perf.add_argument("--quick", action="store_true", help="few steps (a smoke run)")
     perf.add_argument("--quiet", action="store_true", help="no progress bar")
     perf.set_defaults(handler=_perf)
+
+    figures = commands.add_parser(
+        "figures", help="the report's figures from these models, each with its measured check"
+    )
+    figures.add_argument("--out", type=Path, default=Path("docs/figures"), help="output folder")
+    figures.add_argument("--quick", action="store_true", help="coarse sampling (a smoke run)")
+    figures.set_defaults(handler=_figures)
     return parser
 
 

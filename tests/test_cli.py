@@ -85,3 +85,13 @@ def test_gl_default_respects_the_user() -> None:
         check=True,
     ).stdout.strip()
     assert (chosen, kept) == ("egl", "osmesa")
+
+
+def test_figures_command_writes_the_checked_figures(tmp_path, capsys) -> None:
+    out = tmp_path / "figures"
+    assert main(["figures", "--quick", "--out", str(out)]) == 0
+    markdown = (out / "figures.md").read_text()
+    pictures = sorted(p.name for p in out.glob("*.png"))
+    assert pictures and all(name in markdown for name in pictures)
+    printed = capsys.readouterr().out
+    assert "checks hold" in printed and printed.count("Figure") >= 8

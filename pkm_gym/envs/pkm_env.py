@@ -192,6 +192,7 @@ class PKMEnv(gym.Env, EzPickle):
         self._focal = focal_from_fovy(float(self.model.cam_fovy[self._cam_id]), height)
         self._cam_in_hand = _camera_in_body(self.model, self._cam_id)
         mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)  # camera poses valid before any reset
         self._landmarks_world = self.data.site_xpos[self._site_ids].copy()
         self._scale = np.tile([width / 2.0, height / 2.0], self.n_points)
         self._inverse_scale = 1.0 / self._scale
