@@ -4,12 +4,15 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from functools import partial
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from controllers.exploration import Exploration
 from controllers.joint_limits import step_within_limits
+from controllers.step_laws import gauss_newton_step
 
 
 def feature_vector(info: dict[str, Any], key: str = "features_px") -> np.ndarray:
@@ -69,6 +72,20 @@ class Controller(ABC):
     def limited_step(self, law, jacobian: np.ndarray, error: np.ndarray, q: np.ndarray):
         """``law(J, e)`` solved again without the joints blocked at a limit (rad)."""
         return step_within_limits(law, jacobian, error, q, self._q_low, self._q_high)
+
+    def exploring_progress(
+        self, exploration: Exploration, info: dict[str, Any], q: np.ndarray, damping: float
+    ) -> np.ndarray | None:
+        """The damped Gauss-Newton step (rad) on the joints ``exploration`` has measured
+        so far, within the limits and the action bound; None before the first."""
+        joints = exploration.explored()
+        if len(joints) == 0:
+            return None
+        columns = np.zeros((len(feature_vector(info)), self.n_joints))
+        columns[:, joints] = exploration.partial_jacobian()
+        error = feature_vector(info, "goal_px") - feature_vector(info)
+        law = partial(gauss_newton_step, damping=damping)
+        return fit_to_step(self.limited_step(law, columns, error, q), self.max_step)
 
     def log(self, event: str) -> None:
         """Record an event (e.g. ``"re-explore"``) at the current iteration."""

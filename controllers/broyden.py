@@ -31,8 +31,8 @@ class BroydenController(Controller):
 
     Parameters: gain (multiplies the step), damping (px/rad), rate (Broyden relaxation in
     (0, 1]), min_move (rad: moves shorter than this do not update J, since their feature
-    change is mostly higher-order terms and noise), explore_step and explore_return as
-    for ``pkm`` (and, like pkm's default, exploration keeps the features in view).
+    change is mostly higher-order terms and noise), explore_step, explore_return and
+    explore_progress as for ``pkm``; like pkm's, exploration keeps the features in view.
     """
 
     name = "broyden"
@@ -46,12 +46,14 @@ class BroydenController(Controller):
         min_move: float = 1e-6,
         explore_step: float | None = None,
         explore_return: bool = False,
+        explore_progress: bool = True,
     ) -> None:
         super().__init__(env)
         if gain <= 0 or damping < 0 or not 0 < rate <= 1 or min_move < 0:
             raise ValueError("need gain > 0, damping >= 0, 0 < rate <= 1, min_move >= 0")
         self.gain, self.damping, self.rate = float(gain), float(damping), float(rate)
         self.min_move = float(min_move)
+        self.explore_progress = bool(explore_progress)
         self.exploration = Exploration(
             self._q_low,
             self._q_high,
@@ -74,7 +76,9 @@ class BroydenController(Controller):
                 self.exploration.observe(s, q)
             self._first = False
             if not self.exploration.done:
-                return self.to_action(self.exploration.next_move())
+                progress = self.exploring_progress(self.exploration, info, q, self.damping)
+                move = self.exploration.next_move(progress if self.explore_progress else None)
+                return self.to_action(move)
             self.jacobian_estimate = self.exploration.jacobian()
             self.phase = "servo"
         elif self._previous is not None:

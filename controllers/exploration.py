@@ -60,8 +60,22 @@ class Exploration:
     def done(self) -> bool:
         return self._last is not None and not self._pending and self._undo is None
 
-    def next_move(self) -> np.ndarray:
-        """The joint displacement (rad) to command now."""
+    def explored(self) -> np.ndarray:
+        """Indices of the joints perturbed so far."""
+        return np.array([j for j in range(self.n_joints) if j not in self._pending], dtype=int)
+
+    def partial_jacobian(self) -> np.ndarray:
+        """Least-squares columns (m, len(explored)) px/rad of the explored joints, from
+        the moves so far (which touch no other joint)."""
+        joints = self.explored()
+        moves, changes = np.array(self._moves), np.array(self._changes)
+        solution, *_ = np.linalg.lstsq(moves[:, joints], changes, rcond=None)
+        return solution.T
+
+    def next_move(self, progress: np.ndarray | None = None) -> np.ndarray:
+        """The joint displacement (rad) to command now. ``progress`` (rad, nonzero only
+        on explored joints) is added to a perturbation: the move then also heads for the
+        goal, and the fit still separates the columns."""
         if self._undo is not None:
             move, self._undo, self._undoing = self._undo, None, True
             return move
@@ -70,6 +84,8 @@ class Exploration:
         joint = self._pending.pop(0)
         move = np.zeros(self.n_joints)
         move[joint] = self._signs[joint] * self._safe_delta()
+        if progress is not None:
+            move = move + np.where(np.arange(self.n_joints) == joint, 0.0, progress)
         self._undoing = False
         if self.return_to_start:
             self._undo = -move

@@ -195,17 +195,20 @@ def test_oracles_need_privileged_info() -> None:
 
 
 # ----- against the env ----------------------------------------------------------------
-def exploration_error(explore_step: float) -> float:
+def exploration_error(explore_step: float, **params) -> float:
+    """Relative error of the exploration's Jacobian against the exact one where the
+    estimate is first used (the configuration at which exploration ends)."""
     env = make_env(PUMA_E2H, goal_radius=1.0)
-    pkm = controllers.make("pkm", env, explore_step=explore_step, explore_return=True)
+    params = {"explore_return": True, "explore_progress": False, **params}
+    pkm = controllers.make("pkm", env, explore_step=explore_step, **params)
     obs, info = env.reset(seed=5)
-    exact = info["privileged_jacobian"]
     pkm.reset(obs, info)
     while True:
         action = pkm.act(obs, info)
         if pkm.phase != "explore":
             break
         obs, _, _, _, info = env.step(action)
+    exact = info["privileged_jacobian"]
     return float(np.linalg.norm(pkm.jacobian_estimate - exact) / np.linalg.norm(exact))
 
 
@@ -216,6 +219,9 @@ def test_exploration_estimate_has_finite_difference_accuracy() -> None:
     coarse, fine = exploration_error(0.05), exploration_error(0.005)
     assert coarse < 0.05
     assert coarse / 14 < fine < coarse / 7
+    # Heading for the goal while exploring (the default) fits columns measured at points
+    # further apart: 0.20 here against 0.03, which the Kalman filter then corrects.
+    assert exploration_error(0.05, explore_return=False, explore_progress=True) < 0.3
 
 
 def test_kalman_estimate_tracks_the_exact_jacobian_along_the_path() -> None:
@@ -255,26 +261,34 @@ def _det_sign(env: gym.Env, q2: np.ndarray) -> float:
 # The report's 2-DOF fixed-camera example (Table 2.1, the hand origin as the one point).
 # From this start the goal's image point is ~32 px outside everything the start's side of
 # the crease can reach (measured on a 160 x 160 grid of the joint ranges), so the arm
-# must cross the crease. The second start ends against the J2 limit short of the goal:
-# a local minimum of the image error.
+# must cross the crease. From the second start the report's exploration leaves the arm
+# where descent ends against the J2 limit short of the goal: a local minimum of the
+# image error. (The default exploration, heading for the goal, solves both.)
 CREASE_GOAL = np.array([-0.509, 0.193])
 CREASE_START = np.array([-1.612, 0.75])
 LIMIT_TRAP_START = np.array([0.158, 0.37])
 
 
 def test_crossing_the_crease_triggers_reexploration_and_succeeds() -> None:
+    """With the report's exploration (pure perturbations) the crossing shows as a sign
+    change of det J and is followed by a new exploration; the default exploration, which
+    also heads for the goal, crosses too."""
     env = make_env(PUMA_E2H, n_joints=2, n_markers=1)
-    pkm = controllers.make("pkm", env)
-    info = run_episode(env, pkm, options={"q_init": CREASE_START, "q_goal": CREASE_GOAL})
+    options = {"q_init": CREASE_START, "q_goal": CREASE_GOAL}
+    pkm = controllers.make("pkm", env, explore_progress=False)
+    info = run_episode(env, pkm, options=options)
     assert _det_sign(env, CREASE_START) != _det_sign(env, CREASE_GOAL)
     assert info["is_success"]
     assert "singularity: re-explore" in [event for _, event in pkm.events]
+    assert _det_sign(env, info["privileged_q"]) == _det_sign(env, CREASE_GOAL)
+    info = run_episode(env, controllers.make("pkm", env), options=options)
+    assert info["is_success"]
     assert _det_sign(env, info["privileged_q"]) == _det_sign(env, CREASE_GOAL)
 
 
 def test_local_minimum_triggers_the_gain_boost() -> None:
     env = make_env(PUMA_E2H, n_joints=2, n_markers=1)
-    pkm = controllers.make("pkm", env)
+    pkm = controllers.make("pkm", env, explore_progress=False)
     phases: list[str] = []
     run_episode(
         env,
