@@ -1,0 +1,156 @@
+"""Episode videos: text on frames, two views side by side, and mp4 or GIF files.
+
+Frames are RGB uint8 arrays (H, W, 3), pixel rows top to bottom. An mp4 is H.264 in
+yuv420p through imageio's ffmpeg plugin (imageio-ffmpeg ships its own ffmpeg binary), or
+MPEG-4 Part 2 ("mp4v") through OpenCV when imageio is missing; a GIF goes through imageio.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import uuid
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+SUFFIXES = (".mp4", ".gif")
+TEXT_SCALE = 0.5  # OpenCV font scale: about 11 px tall glyphs
+TEXT_LINE_PX = 18  # baseline-to-baseline distance of annotation lines, px
+TEXT_MARGIN_PX = 6  # gap between the frame's corner and the text box, px
+
+
+def _check_frame(frame: np.ndarray) -> np.ndarray:
+    frame = np.asarray(frame)
+    if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
+        raise ValueError(f"a frame must be RGB uint8 (H, W, 3), got {frame.dtype} {frame.shape}")
+    return frame
+
+
+def annotate(frame: np.ndarray, lines: list[str]) -> np.ndarray:
+    """A copy of ``frame`` with ``lines`` (e.g. ``"error 3.41 px"``) written in white on a
+    dark box in the top-left corner, one line per row."""
+    canvas = np.ascontiguousarray(_check_frame(frame)).copy()
+    if not lines:
+        return canvas
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    widths = [cv2.getTextSize(line, font, TEXT_SCALE, 1)[0][0] for line in lines]
+    box_right = TEXT_MARGIN_PX + max(widths) + 2 * TEXT_MARGIN_PX
+    box_bottom = TEXT_MARGIN_PX + len(lines) * TEXT_LINE_PX + TEXT_MARGIN_PX
+    cv2.rectangle(canvas, (TEXT_MARGIN_PX, TEXT_MARGIN_PX), (box_right, box_bottom), (0, 0, 0), -1)
+    for i, line in enumerate(lines):
+        origin = (2 * TEXT_MARGIN_PX, TEXT_MARGIN_PX + (i + 1) * TEXT_LINE_PX - 4)
+        cv2.putText(canvas, line, origin, font, TEXT_SCALE, (255, 255, 255), 1, cv2.LINE_AA)
+    return canvas
+
+
+def side_by_side(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``left`` and ``right`` joined horizontally; ``right`` is first scaled, aspect kept,
+    to ``left``'s height when the heights differ."""
+    left, right = _check_frame(left), _check_frame(right)
+    height = left.shape[0]
+    if right.shape[0] != height:
+        width = max(1, round(right.shape[1] * height / right.shape[0]))
+        right = cv2.resize(right, (width, height), interpolation=cv2.INTER_AREA)
+    return np.hstack([left, right])
+
+
+def _pad_to_even(frame: np.ndarray) -> np.ndarray:
+    """``frame`` with one black row and/or column added at the bottom/right where its
+    height/width is odd (H.264 in yuv420p needs even sizes)."""
+    pad_rows, pad_cols = frame.shape[0] % 2, frame.shape[1] % 2
+    if not pad_rows and not pad_cols:
+        return frame
+    return np.pad(frame, ((0, pad_rows), (0, pad_cols), (0, 0)))
+
+
+def _imageio_available() -> bool:
+    return all(importlib.util.find_spec(name) for name in ("imageio", "imageio_ffmpeg"))
+
+
+def _frames_of_one_size(first: np.ndarray, rest: Iterator[np.ndarray]) -> Iterator[np.ndarray]:
+    yield first
+    for frame in rest:
+        frame = _check_frame(frame)
+        if frame.shape != first.shape:
+            raise ValueError(f"frame size {frame.shape} differs from the first {first.shape}")
+        yield frame
+
+
+def _write_mp4_imageio(frames: Iterable[np.ndarray], path: Path, fps: float) -> None:
+    import imageio.v2 as imageio
+
+    writer = imageio.get_writer(
+        path,
+        format="FFMPEG",
+        mode="I",
+        fps=fps,
+        codec="libx264",
+        pixelformat="yuv420p",
+        macro_block_size=2,
+        ffmpeg_log_level="error",
+    )
+    try:
+        for frame in frames:
+            writer.append_data(_pad_to_even(frame))
+    finally:
+        writer.close()  # also on error: the writer's own exit leaves ffmpeg running then
+
+
+def _write_mp4_opencv(frames: Iterable[np.ndarray], path: Path, fps: float) -> None:
+    writer: cv2.VideoWriter | None = None
+    try:
+        for frame in frames:
+            frame = _pad_to_even(frame)
+            if writer is None:
+                size = (frame.shape[1], frame.shape[0])
+                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
+                if not writer.isOpened():
+                    raise RuntimeError(f"OpenCV could not open an mp4v writer for {path}")
+            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+    finally:
+        if writer is not None:
+            writer.release()
+
+
+def _write_gif(frames: Iterable[np.ndarray], path: Path, fps: float) -> None:
+    if importlib.util.find_spec("imageio") is None:
+        raise ImportError("writing a GIF needs imageio: pip install imageio")
+    import imageio.v3 as iio
+
+    with iio.imopen(path, "w", plugin="pillow") as file:
+        for frame in frames:
+            file.write(frame, is_batch=False, duration=1000.0 / fps, loop=0)
+
+
+def write_video(frames: Iterable[np.ndarray], path: str | os.PathLike, fps: float) -> Path:
+    """Write ``frames`` (RGB uint8, all one size; a sequence or any iterable, read once)
+    to ``path`` at ``fps`` frames per second: ``.mp4`` (odd sizes padded to even with
+    black) or ``.gif``. The file appears only when complete. ValueError for another
+    suffix, no frames, frames of mixed sizes or fps <= 0."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise ValueError(f"unsupported video suffix {path.suffix!r}; use one of {SUFFIXES}")
+    if not fps > 0:
+        raise ValueError(f"fps must be > 0, got {fps}")
+    stream = iter(frames)
+    first = next(stream, None)
+    if first is None:
+        raise ValueError(f"no frames to write to {path}")
+    checked = _frames_of_one_size(_check_frame(first), stream)
+    if suffix == ".gif":
+        writer = _write_gif
+    else:
+        writer = _write_mp4_imageio if _imageio_available() else _write_mp4_opencv
+    # Same folder (so the rename is atomic), same suffix (the writers go by it).
+    temporary = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:12]}.partial{suffix}")
+    try:
+        writer(checked, temporary, float(fps))
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+    return path

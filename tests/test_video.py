@@ -1,0 +1,100 @@
+"""Episode videos: mp4 (imageio/H.264 and the OpenCV fallback) and GIF files decode to the
+frames written, odd sizes are padded, text lands in the corner only, bad input is refused."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from pkm_gym import video
+
+
+def _frames(count: int, width: int, height: int) -> list[np.ndarray]:
+    """Frames of uniform gray levels 0, 30, 60, ... (RGB uint8)."""
+    return [np.full((height, width, 3), 30 * i, np.uint8) for i in range(count)]
+
+
+def _decode(path) -> tuple[list[np.ndarray], str]:
+    """All frames (BGR) of a video file and its four-character codec code."""
+    capture = cv2.VideoCapture(str(path))
+    assert capture.isOpened()
+    codec = int(capture.get(cv2.CAP_PROP_FOURCC)).to_bytes(4, "little").decode()
+    frames = []
+    while True:
+        ok, frame = capture.read()
+        if not ok:
+            break
+        frames.append(frame)
+    capture.release()
+    return frames, codec
+
+
+@pytest.mark.parametrize(("size", "padded"), [((160, 120), (160, 120)), ((161, 121), (162, 122))])
+def test_mp4_decodes_to_every_frame_at_even_size(tmp_path, size, padded) -> None:
+    frames = _frames(7, *size)
+    path = video.write_video(iter(frames), tmp_path / "episode.mp4", fps=20)
+    decoded, codec = _decode(path)
+    assert codec.lower() in ("h264", "avc1")
+    assert len(decoded) == 7
+    assert decoded[0].shape == (padded[1], padded[0], 3)
+    levels = [float(np.median(frame)) for frame in decoded]
+    np.testing.assert_allclose(levels, [30 * i for i in range(7)], atol=4)
+    assert [p.name for p in tmp_path.iterdir()] == ["episode.mp4"]
+
+
+def test_mp4_falls_back_to_opencv_without_imageio(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(video, "_imageio_available", lambda: False)
+    path = video.write_video(_frames(5, 161, 121), tmp_path / "episode.mp4", fps=20)
+    decoded, codec = _decode(path)
+    assert codec == "FMP4"  # how OpenCV reports the mp4v codec it writes
+    assert len(decoded) == 5
+    assert decoded[0].shape == (122, 162, 3)
+
+
+def test_gif_round_trip(tmp_path) -> None:
+    iio = pytest.importorskip("imageio.v3")
+    frames = _frames(6, 161, 121)
+    path = video.write_video(frames, tmp_path / "episode.gif", fps=10)
+    decoded = iio.imread(path)
+    assert decoded.shape == (6, 121, 161, 3)
+    np.testing.assert_array_equal(decoded[:, 60, 80, 0], [30 * i for i in range(6)])
+    assert iio.immeta(path)["duration"] == pytest.approx(100)  # ms per frame
+
+
+def test_annotate_draws_in_the_top_left_corner_only() -> None:
+    frame = np.full((120, 200, 3), 128, np.uint8)
+    out = video.annotate(frame, ["frame 12", "error 3.41 px"])
+    changed = np.any(out != frame, axis=2)
+    rows, cols = np.nonzero(changed)
+    assert changed.any()
+    assert rows.max() < 60 and cols.max() < 120
+    assert out.dtype == np.uint8 and out.shape == frame.shape
+    assert np.all(frame == 128)  # input untouched
+    white = np.all(out == 255, axis=2)
+    assert white.any()  # the text is drawn bright on the dark box
+
+
+def test_side_by_side_scales_the_right_frame_to_the_left_height() -> None:
+    left = np.zeros((100, 160, 3), np.uint8)
+    right = np.full((50, 40, 3), 200, np.uint8)
+    joined = video.side_by_side(left, right)
+    assert joined.shape == (100, 240, 3)
+    assert np.all(joined[:, :160] == 0)
+    assert np.all(joined[:, 160:] == 200)
+
+
+def test_bad_input_is_refused_and_leaves_no_file(tmp_path) -> None:
+    with pytest.raises(ValueError, match="suffix"):
+        video.write_video(_frames(2, 32, 32), tmp_path / "episode.avi", fps=20)
+    with pytest.raises(ValueError, match="no frames"):
+        video.write_video([], tmp_path / "episode.mp4", fps=20)
+    with pytest.raises(ValueError, match="fps"):
+        video.write_video(_frames(2, 32, 32), tmp_path / "episode.mp4", fps=0)
+    mixed = [*_frames(2, 32, 32), np.zeros((16, 16, 3), np.uint8)]
+    for suffix in (".mp4", ".gif"):
+        with pytest.raises(ValueError, match="differs"):
+            video.write_video(mixed, tmp_path / f"episode{suffix}", fps=20)
+    with pytest.raises(ValueError, match="RGB uint8"):
+        video.write_video([np.zeros((32, 32), np.float32)], tmp_path / "episode.gif", fps=20)
+    assert list(tmp_path.iterdir()) == []
