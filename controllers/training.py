@@ -1,0 +1,309 @@
+"""Training stable-baselines3 agents (SAC with hindsight replay, PPO) on pkm-gym envs.
+
+``train`` writes into one folder: ``model.zip`` (no replay buffer), the VecNormalize
+statistics ``model_vecnormalize.pkl`` when the algorithm normalises, the learning curve
+(``learning_curve.csv`` and ``.png``) and ``training.json`` (what was run, where, how
+long). Hyperparameters come from ``rl_hyperparams.toml`` beside this module.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import importlib.util
+import io
+import json
+import os
+import pickle
+import platform
+import sys
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import stable_baselines3
+import torch
+from stable_baselines3 import PPO, SAC, HerReplayBuffer
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+
+import pkm_gym  # noqa: F401  (registers the env ids; sets the headless GL default)
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:
+    import tomli as tomllib
+
+HYPERPARAMS_FILE = Path(__file__).with_name("rl_hyperparams.toml")
+ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "ppo": PPO}
+REPLAY_BUFFERS = {"HerReplayBuffer": HerReplayBuffer}
+CURVE_COLUMNS = ("timesteps", "episode_reward", "episode_length", "is_success")
+ROLLING_EPISODES = 20  # episodes in the rolling means of the learning-curve plot
+VECNORMALIZE_SUFFIX = "_vecnormalize.pkl"
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """Where ``train`` wrote its files, and the run's figures."""
+
+    model: Path
+    vecnormalize: Path | None
+    learning_curve_csv: Path
+    learning_curve_png: Path
+    metadata: Path
+    steps_done: int
+    wall_s: float
+    episodes: int
+    #: Fraction of the last ``ROLLING_EPISODES`` finished episodes that succeeded.
+    final_success_rate: float
+
+
+def hyperparameters(algo: str) -> dict[str, Any]:
+    """The hyperparameter table of ``algo`` (``"sac"`` or ``"ppo"``) from the TOML file."""
+    if algo not in ALGORITHMS:
+        raise ValueError(f"unknown algo {algo!r}; valid: {sorted(ALGORITHMS)}")
+    with HYPERPARAMS_FILE.open("rb") as file:
+        tables = tomllib.load(file)
+    return copy.deepcopy(tables[algo])
+
+
+def _merged(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """``base`` updated with ``overrides``; nested tables are updated key by key."""
+    merged = copy.deepcopy(base)
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = value
+    return merged
+
+
+class _EpisodeRecorder(BaseCallback):
+    """One row per finished episode: timesteps so far, return, length, is_success."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[tuple[int, float, int, bool]] = []
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            if "episode" in info:  # Monitor's summary, in the info of an episode's last step
+                episode = info["episode"]
+                success = bool(info.get("is_success", False))
+                self.rows.append(
+                    (self.num_timesteps, float(episode["r"]), int(episode["l"]), success)
+                )
+        return True
+
+
+class _WallClockLimit(BaseCallback):
+    """Stops training once ``limit_s`` seconds of wall time have passed since it began."""
+
+    def __init__(self, limit_s: float | None) -> None:
+        super().__init__()
+        self.limit_s = limit_s
+        self.reached = False
+        self._start = 0.0
+
+    def _on_training_start(self) -> None:
+        self._start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        if self.limit_s is not None and time.perf_counter() - self._start >= self.limit_s:
+            self.reached = True
+        return not self.reached
+
+
+def _build_env(env_id: str, env_kwargs: dict[str, Any], hp: dict[str, Any]) -> VecEnv:
+    venv: VecEnv = DummyVecEnv([lambda: Monitor(gym.make(env_id, **env_kwargs))])
+    if "normalize" in hp:
+        # Rewards are scaled by the spread of returns discounted as the algorithm does.
+        discount = {"gamma": hp["gamma"]} if "gamma" in hp else {}
+        venv = VecNormalize(venv, **{**discount, **hp["normalize"]})
+    return venv
+
+
+def _build_model(algo: str, hp: dict[str, Any], venv: VecEnv, seed: int) -> BaseAlgorithm:
+    # A copy: SB3 adds entries to the policy_kwargs it is given.
+    kwargs = {k: copy.deepcopy(v) for k, v in hp.items() if k not in ("policy", "normalize")}
+    if "replay_buffer_class" in kwargs:
+        name = kwargs["replay_buffer_class"]
+        if name not in REPLAY_BUFFERS:
+            raise ValueError(f"unknown replay_buffer_class {name!r}; valid: {list(REPLAY_BUFFERS)}")
+        kwargs["replay_buffer_class"] = REPLAY_BUFFERS[name]
+    return ALGORITHMS[algo](hp["policy"], venv, seed=seed, device="cpu", verbose=0, **kwargs)
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path``, then rename it to ``path``."""
+    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.partial")
+    try:
+        temporary.write_bytes(data)
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+
+
+def _curve_csv(rows: list[tuple[int, float, int, bool]]) -> bytes:
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(CURVE_COLUMNS)
+    writer.writerows((steps, f"{ret:.6g}", length, int(ok)) for steps, ret, length, ok in rows)
+    return text.getvalue().encode()
+
+
+def _rolling_mean(values: np.ndarray) -> np.ndarray:
+    """Mean of each value and up to ``ROLLING_EPISODES - 1`` before it."""
+    sums = np.cumsum(np.insert(values.astype(float), 0, 0.0))
+    ends = np.arange(1, len(values) + 1)
+    starts = np.maximum(ends - ROLLING_EPISODES, 0)
+    return (sums[ends] - sums[starts]) / (ends - starts)
+
+
+def _curve_png(rows: list[tuple[int, float, int, bool]], title: str) -> bytes:
+    """Episode return and success rate (rolling means) against env steps, as PNG bytes."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(8.0, 5.5), dpi=100, layout="constrained")
+    FigureCanvasAgg(figure)
+    returns_axes, success_axes = figure.subplots(2, 1, sharex=True)
+    table = np.array([row[:2] + (row[3],) for row in rows], dtype=float).reshape(-1, 3)
+    steps, returns, successes = table.T
+    label = f"rolling mean, {ROLLING_EPISODES} episodes"
+    returns_axes.plot(steps, returns, ".", color="0.7", markersize=3, label="episode")
+    returns_axes.plot(steps, _rolling_mean(returns), color="C0", label=label)
+    returns_axes.set_ylabel("episode return\n(sum of -RMS px / half diagonal px)")
+    returns_axes.legend(loc="lower right", fontsize="small")
+    success_axes.plot(steps, _rolling_mean(successes), color="C2")
+    success_axes.set_ylim(-0.05, 1.05)
+    success_axes.set_ylabel(f"success rate\n({label})")
+    success_axes.set_xlabel("env steps (timesteps)")
+    if not rows:
+        returns_axes.text(
+            0.5, 0.5, "no finished episode", ha="center", transform=returns_axes.transAxes
+        )
+    figure.suptitle(title, fontsize="medium")
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    return buffer.getvalue()
+
+
+def _versions() -> dict[str, str]:
+    return {
+        "python": platform.python_version(),
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gym.__version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "pkm_gym": pkm_gym.__version__,
+    }
+
+
+def _machine() -> dict[str, Any]:
+    return {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor(),
+        "cpu_count": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
+    }
+
+
+def _progress_bar_available() -> bool:
+    """SB3's progress bar needs tqdm and rich."""
+    return all(importlib.util.find_spec(name) for name in ("tqdm", "rich"))
+
+
+def train(
+    algo: str,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    steps: int,
+    out_dir: Path,
+    seed: int = 0,
+    max_wall_s: float | None = None,
+    progress: bool = True,
+    overrides: dict[str, Any] | None = None,
+) -> TrainResult:
+    """Train ``algo`` on ``gymnasium.make(env_id, **env_kwargs)`` for ``steps`` env steps
+    (stopping early after ``max_wall_s`` s of wall time) on one CPU thread, and write the
+    model and its records into ``out_dir``. ``overrides`` replace entries of the
+    hyperparameter table (nested tables key by key), e.g. a lower ``learning_starts``."""
+    hp = _merged(hyperparameters(algo), overrides or {})
+    if steps < 1:
+        raise ValueError(f"steps must be >= 1, got {steps}")
+    if max_wall_s is not None and max_wall_s < 0:
+        raise ValueError(f"max_wall_s must be >= 0 or None, got {max_wall_s}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    venv = _build_env(env_id, env_kwargs, hp)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        model = _build_model(algo, hp, venv, seed)
+        recorder, limit = _EpisodeRecorder(), _WallClockLimit(max_wall_s)
+        start = time.perf_counter()
+        model.learn(
+            total_timesteps=steps,
+            callback=CallbackList([recorder, limit]),
+            progress_bar=progress and _progress_bar_available(),
+        )
+        wall_s = time.perf_counter() - start
+        machine = _machine()
+    finally:
+        torch.set_num_threads(threads)
+        venv.close()
+
+    model_path = out_dir / "model.zip"
+    buffer = io.BytesIO()
+    model.save(buffer)
+    _write_atomic(model_path, buffer.getvalue())
+    vecnormalize_path = None
+    if isinstance(venv, VecNormalize):
+        vecnormalize_path = out_dir / f"{model_path.stem}{VECNORMALIZE_SUFFIX}"
+        _write_atomic(vecnormalize_path, pickle.dumps(venv))
+    rows = recorder.rows
+    csv_path, png_path = out_dir / "learning_curve.csv", out_dir / "learning_curve.png"
+    _write_atomic(csv_path, _curve_csv(rows))
+    _write_atomic(png_path, _curve_png(rows, f"{algo.upper()} on {env_id} {env_kwargs}"))
+    successes = np.array([row[3] for row in rows[-ROLLING_EPISODES:]], dtype=float)
+    final_success_rate = float(successes.mean()) if len(successes) else 0.0
+    record = {
+        "algo": algo,
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "seed": seed,
+        "steps_requested": steps,
+        "steps_done": int(model.num_timesteps),
+        "max_wall_s": max_wall_s,
+        "stopped_by_wall_clock": limit.reached,
+        "wall_s": round(wall_s, 2),
+        "episodes": len(rows),
+        "final_success_rate": final_success_rate,
+        "hyperparameters": hp,
+        "versions": _versions(),
+        "machine": machine,
+    }
+    metadata_path = out_dir / "training.json"
+    _write_atomic(metadata_path, (json.dumps(record, indent=2) + "\n").encode())
+    return TrainResult(
+        model=model_path,
+        vecnormalize=vecnormalize_path,
+        learning_curve_csv=csv_path,
+        learning_curve_png=png_path,
+        metadata=metadata_path,
+        steps_done=int(model.num_timesteps),
+        wall_s=wall_s,
+        episodes=len(rows),
+        final_success_rate=final_success_rate,
+    )

@@ -1,0 +1,128 @@
+"""Training SB3 agents on a pkm-gym env writes a model and its records; ``sb3:PATH`` loads
+it back as a controller that acts within the action space, and refuses a missing file or
+a model trained for another env."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import controllers  # noqa: E402
+from controllers.learned import SB3Policy  # noqa: E402
+from controllers.training import CURVE_COLUMNS, hyperparameters, train  # noqa: E402
+
+ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
+# Short episodes, so a few hundred steps finish several.
+ENV_KWARGS = {"n_joints": 3, "max_episode_steps": 50}
+STEPS = 300
+# Test-only: learning starts early and PPO rolls out 128 steps at a time.
+OVERRIDES = {"sac": {"learning_starts": 100}, "ppo": {"n_steps": 128}}
+
+
+@pytest.fixture(scope="module", params=["sac", "ppo"])
+def trained(request, tmp_path_factory):
+    algo = request.param
+    out_dir = tmp_path_factory.mktemp(algo)
+    result = train(
+        algo, ENV_ID, ENV_KWARGS, STEPS, out_dir, seed=1, progress=False, overrides=OVERRIDES[algo]
+    )
+    return algo, result
+
+
+def test_training_writes_model_and_records(trained) -> None:
+    algo, result = trained
+    for path in (result.model, result.learning_curve_csv, result.learning_curve_png):
+        assert path.is_file() and path.stat().st_size > 0
+    assert result.vecnormalize is not None and result.vecnormalize.is_file()
+    assert result.model.name == "model.zip"
+    assert result.vecnormalize.name == "model_vecnormalize.pkl"
+    assert result.learning_curve_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not [p for p in result.model.parent.iterdir() if "partial" in p.name]
+
+    with result.learning_curve_csv.open() as file:
+        rows = list(csv.DictReader(file))
+    assert tuple(rows[0]) == CURVE_COLUMNS
+    assert len(rows) == result.episodes >= STEPS // ENV_KWARGS["max_episode_steps"]
+    lengths = [int(row["episode_length"]) for row in rows]
+    assert all(1 <= length <= ENV_KWARGS["max_episode_steps"] for length in lengths)
+    # One env: an episode ends at the step count of all the episodes so far.
+    assert [int(row["timesteps"]) for row in rows] == list(np.cumsum(lengths))
+    assert all(float(row["episode_reward"]) < 0 for row in rows)  # minus a pixel error
+    assert {row["is_success"] for row in rows} <= {"0", "1"}
+
+    record = json.loads(result.metadata.read_text())
+    expected_steps = STEPS if algo == "sac" else 3 * OVERRIDES["ppo"]["n_steps"]
+    assert record["steps_requested"] == STEPS
+    assert record["steps_done"] == result.steps_done == expected_steps
+    assert record["algo"] == algo and record["env_id"] == ENV_ID
+    assert record["env_kwargs"] == ENV_KWARGS and record["seed"] == 1
+    assert record["stopped_by_wall_clock"] is False
+    assert record["hyperparameters"] == {**hyperparameters(algo), **OVERRIDES[algo]}
+    assert record["machine"]["torch_threads"] == 1
+    assert set(record["versions"]) >= {"stable_baselines3", "torch", "gymnasium", "mujoco"}
+
+
+def test_loaded_policy_acts_within_the_action_space(trained) -> None:
+    algo, result = trained
+    env = gym.make(ENV_ID, n_joints=3)
+    controller = controllers.make("sb3:" + str(result.model), env)
+    assert isinstance(controller, SB3Policy)
+    assert type(controller.model).__name__ == algo.upper()
+    assert controller.normalizer is not None
+    obs, info = env.reset(seed=0)
+    controller.reset(obs, info)
+    actions = []
+    for _ in range(5):
+        action = controller.act(obs, info)
+        assert env.action_space.contains(action)
+        actions.append(action)
+        obs, _, terminated, truncated, info = env.step(action)
+        assert not truncated
+        if terminated:
+            break
+    # Deterministic: the same observation gives the same action.
+    np.testing.assert_array_equal(controller.act(obs, info), controller.act(obs, info))
+    assert controller.diagnostics["phase"] == "policy"
+    assert controller.diagnostics["jacobian"] is None
+    env.close()
+
+
+def test_model_for_another_env_is_refused(trained) -> None:
+    _, result = trained
+    env = gym.make(ENV_ID, n_joints=6)
+    with pytest.raises(ValueError, match="observation_space"):
+        controllers.make("sb3:" + str(result.model), env)
+    env.close()
+
+
+def test_missing_or_unreadable_model_is_refused(tmp_path) -> None:
+    env = gym.make(ENV_ID, n_joints=3)
+    with pytest.raises(ValueError, match="no stable-baselines3 model file"):
+        SB3Policy(env, str(tmp_path / "absent.zip"))
+    with pytest.raises(ValueError, match="model file"):
+        controllers.make("sb3:" + str(tmp_path / "absent.zip"), env)
+    broken = tmp_path / "broken.zip"
+    broken.write_bytes(b"not a zip archive")
+    with pytest.raises(ValueError, match="cannot read"):
+        controllers.make("sb3:" + str(broken), env)
+    env.close()
+
+
+def test_wall_clock_limit_stops_training_early(tmp_path) -> None:
+    result = train("ppo", ENV_ID, ENV_KWARGS, 10_000, tmp_path, max_wall_s=0.0, progress=False)
+    record = json.loads(result.metadata.read_text())
+    assert record["stopped_by_wall_clock"] is True
+    assert result.steps_done < 10_000
+    assert result.model.is_file()
+
+
+def test_unknown_algo_is_refused(tmp_path) -> None:
+    with pytest.raises(ValueError, match="unknown algo"):
+        train("dqn", ENV_ID, ENV_KWARGS, 10, tmp_path)
+    assert list(tmp_path.iterdir()) == []
