@@ -20,6 +20,9 @@ _HUES = {"red": 0, "yellow": 30, "green": 60, "blue": 120}
 HUE_TOLERANCE = 12
 MIN_SATURATION = 160
 MIN_VALUE = 90
+# Tracking window: the previous centroids' bounding box widened by this much, px (more
+# than a marker moves in one step at the default action bound).
+TRACK_MARGIN_PX = 80
 
 
 @dataclass(frozen=True)
@@ -61,8 +64,18 @@ def detect_markers(
         raise ValueError(
             f"need an RGB uint8 image (H, W, 3), got {image_rgb.dtype} {image_rgb.shape}"
         )
+    detection, _ = _detect(image_rgb, colours, min_area)
+    return detection
+
+
+def _detect(
+    image_rgb: np.ndarray, colours: tuple[str, ...], min_area: int
+) -> tuple[Detection, np.ndarray]:
+    """The detection and each blob's bounding box (k, 4: x, y, w, h px; zeros where not
+    found)."""
     centroids = np.full((len(colours), 2), np.nan)
     areas = np.zeros(len(colours), dtype=int)
+    boxes = np.zeros((len(colours), 4), dtype=int)
     hsv = cv2.cvtColor(np.ascontiguousarray(image_rgb), cv2.COLOR_RGB2HSV)
     for i, colour in enumerate(colours):
         mask = _mask_from_hsv(hsv, colour)
@@ -80,7 +93,40 @@ def detect_markers(
             moments["m01"] / moments["m00"] + 0.5,
         )
         areas[i] = area
-    return Detection(centroids, ~np.isnan(centroids[:, 0]), areas)
+        boxes[i] = stats[largest, :4]
+    return Detection(centroids, ~np.isnan(centroids[:, 0]), areas), boxes
+
+
+def track_markers(
+    image_rgb: np.ndarray,
+    previous: np.ndarray,
+    colours: tuple[str, ...] = MARKER_COLOUR_ORDER,
+    margin_px: int = TRACK_MARGIN_PX,
+    min_area: int = 4,
+) -> Detection:
+    """``detect_markers`` in the window around the ``previous`` centroids (k, 2; px)
+    widened by ``margin_px``, as a tracker searches; the whole frame when a marker is
+    missing there or its blob touches the window's edge (it may be cut)."""
+    height, width = image_rgb.shape[:2]
+    if not np.all(np.isfinite(previous)):
+        return detect_markers(image_rgb, colours, min_area)
+    x0, y0 = np.maximum(np.floor(previous.min(axis=0) - margin_px).astype(int), 0)
+    x1 = min(int(np.ceil(previous[:, 0].max() + margin_px)), width)
+    y1 = min(int(np.ceil(previous[:, 1].max() + margin_px)), height)
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        return detect_markers(image_rgb, colours, min_area)
+    detection, boxes = _detect(image_rgb[y0:y1, x0:x1], colours, min_area)
+    left, top = boxes[:, 0], boxes[:, 1]
+    right, bottom = left + boxes[:, 2], top + boxes[:, 3]
+    cut = (
+        ((left == 0) & (x0 > 0))
+        | ((top == 0) & (y0 > 0))
+        | ((right == x1 - x0) & (x1 < width))
+        | ((bottom == y1 - y0) & (y1 < height))
+    )
+    if not detection.visible.all() or cut.any():
+        return detect_markers(image_rgb, colours, min_area)
+    return Detection(detection.centroids + (x0, y0), detection.visible, detection.areas)
 
 
 def site_positions(model: mujoco.MjModel, data: mujoco.MjData, names: list[str]) -> np.ndarray:

@@ -61,3 +61,27 @@ def test_bad_inputs_raise() -> None:
         detect_markers(np.zeros((10, 10, 3), dtype=np.float32))
     with pytest.raises(ValueError, match="known"):
         colour_mask(np.zeros((4, 4, 3), dtype=np.uint8), "purple")
+
+
+def test_tracking_window_finds_what_the_whole_frame_finds() -> None:
+    """Along an episode, detection in the window around the previous centroids gives the
+    same centroids as detection over the whole frame; a wrong previous position (marker
+    outside the window) falls back to the whole frame."""
+    import gymnasium as gym
+
+    from pkm_gym.features import track_markers
+
+    env = gym.make("pkm_gym/Puma560EyeToHand-v0", n_joints=3, features="image").unwrapped
+    env.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(8):
+        previous = env.features_px.reshape(-1, 2).copy()
+        env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+        frame = env._feature_frame(env.data)
+        full = detect_markers(frame)
+        tracked = track_markers(frame, previous)
+        np.testing.assert_allclose(tracked.centroids, full.centroids, rtol=0, atol=1e-9)
+        far_off = previous + np.array([200.0, 150.0])
+        np.testing.assert_allclose(
+            track_markers(frame, far_off).centroids, full.centroids, rtol=0, atol=1e-9
+        )

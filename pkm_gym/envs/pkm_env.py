@@ -18,7 +18,7 @@ from gymnasium.utils import EzPickle
 
 from pkm_gym.assets import load_model
 from pkm_gym.camera import MUJOCO_TO_OPTICAL_AXES, PinholeCamera, focal_from_fovy
-from pkm_gym.features import detect_markers
+from pkm_gym.features import detect_markers, track_markers
 from pkm_gym.kinematics import forward_kinematics, geometric_jacobian, get_robot, point_jacobian
 from pkm_gym.mjcf_builder import (
     GROUP_FAR_LANDMARK,
@@ -224,8 +224,11 @@ class PKMEnv(gym.Env, EzPickle):
         self.q_goal = np.zeros(6)
         self._visible = np.ones(self.n_points)
         self._all_visible = np.ones(self.n_points, dtype=bool)
+        self._ones = np.ones(self.n_points)
+        self._tracking = False
         self._achieved = np.zeros(self.n_features)
         self._desired = np.zeros(self.n_features)
+        self._desired32 = np.zeros(self.n_features, dtype=np.float32)
 
     # ----- set-up helpers -------------------------------------------------------------
     def _tracked_points(self) -> tuple[list[str], tuple[int, ...]]:
@@ -285,12 +288,16 @@ class PKMEnv(gym.Env, EzPickle):
     def _features(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, str | None]:
         """Pixel features (2k,), visibility (k,), and a failure reason or None."""
         pixels, depths = self._project_sites(data)
-        if (depths <= 0).any():
+        if depths.min() <= 0:
             return np.nan_to_num(pixels.ravel()), depths > 0, "behind_camera"
         if self.feature_source == "image":
-            detection = detect_markers(
-                self._feature_frame(data), MARKER_COLOUR_ORDER[: self.n_points]
-            )
+            colours = MARKER_COLOUR_ORDER[: self.n_points]
+            frame = self._feature_frame(data)
+            if data is self.data and self._tracking:
+                previous = self.features_px.reshape(-1, 2)
+                detection = track_markers(frame, previous, colours)
+            else:
+                detection = detect_markers(frame, colours)
             if not detection.visible.all():
                 kept = np.where(detection.visible[:, None], detection.centroids, pixels)
                 return kept.ravel(), detection.visible, "features_lost"
@@ -298,7 +305,7 @@ class PKMEnv(gym.Env, EzPickle):
         if self.pixel_noise > 0:
             pixels = pixels + self.np_random.normal(0.0, self.pixel_noise, pixels.shape)
         if pixels.min() >= 0.0 and (pixels <= self._image_corner).all():
-            return pixels.ravel(), self._all_visible, None
+            return pixels.ravel(), self._all_visible, None  # all inside: the common case
         inside = ((pixels >= 0.0) & (pixels <= self._image_corner)).all(axis=1)
         return pixels.ravel(), inside, "left_image"
 
@@ -358,13 +365,14 @@ class PKMEnv(gym.Env, EzPickle):
         return np.minimum(np.maximum(pixels * self._inverse_scale - 1.0, -1.0), 1.0)
 
     def _observation(self) -> dict[str, np.ndarray]:
+        # joints stay within their limits, so q_norm is in [-1, 1] up to rounding that the
+        # float32 cast removes
         q_norm = self.data.qpos[: self.n_joints] * self._q_gain - self._q_offset
-        q_norm = np.minimum(np.maximum(q_norm, -1.0), 1.0)
         achieved = self._achieved
         obs = {
             "observation": np.concatenate([achieved, q_norm, self._visible], dtype=np.float32),
             "achieved_goal": achieved.astype(np.float32),
-            "desired_goal": self._desired.astype(np.float32),
+            "desired_goal": self._desired32.copy(),
         }
         if self.image_obs:
             renderer = self._get_renderer()
@@ -376,6 +384,8 @@ class PKMEnv(gym.Env, EzPickle):
         """RMS over the points of the pixel distance between normalised feature sets
         (batches allowed: the last axis holds the features)."""
         diff = (np.asarray(achieved) - np.asarray(desired)) * self._scale
+        if diff.ndim == 1:
+            return np.sqrt(diff @ diff / self.n_points)
         return np.sqrt((diff * diff).sum(axis=-1) / self.n_points)
 
     def _reward_from_rms(self, rms_px: np.ndarray) -> np.ndarray:
@@ -394,8 +404,13 @@ class PKMEnv(gym.Env, EzPickle):
         return float(self._rms_px(obs["achieved_goal"], obs["desired_goal"]))
 
     def _set_features(self, features: np.ndarray, visible: np.ndarray) -> None:
-        self.features_px, self._visible = features, visible.astype(float)
-        self._achieved = self._normalise(features)
+        self.features_px = features
+        if visible is self._all_visible:  # every point inside: normalised within [-1, 1]
+            self._visible = self._ones
+            self._achieved = features * self._inverse_scale - 1.0
+        else:
+            self._visible = visible.astype(float)
+            self._achieved = self._normalise(features)
 
     def _info(self, failure: str | None, clipped: bool, rms_px: float) -> dict[str, Any]:
         """``rms_px``: the RMS point error of the observation's normalised features, the
@@ -546,11 +561,14 @@ class PKMEnv(gym.Env, EzPickle):
             raise ValueError(f"goal features unusable: {failure}")
         self.goal_px = goal_px
         self._desired = self._normalise(goal_px)
+        self._desired32 = self._desired.astype(np.float32)
         self._set_q(self.data, q_init)
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = q_init
+        self._tracking = False  # first frame of an episode: search all of it
         features, visible, failure = self._features(self.data)
         self._set_features(features, visible)
+        self._tracking = True
         obs = self._observation()
         info = self._info(failure, False, self._observed_rms(obs))
         if self.privileged_info:
