@@ -23,8 +23,10 @@ def step_within_limits(
 ) -> np.ndarray:
     """``law(J, e)`` (a joint step, rad) with joints blocked at a limit (within
     ``tolerance`` rad) left out; those joints get a zero step."""
-    blocked = np.zeros(len(q), dtype=bool)
     at_low, at_high = q <= q_low + tolerance, q >= q_high - tolerance
+    if not (at_low.any() or at_high.any()):
+        return law(jacobian, error)
+    blocked = np.zeros(len(q), dtype=bool)
     while True:
         masked = np.where(blocked[None, :], 0.0, jacobian)
         step = law(masked, error)

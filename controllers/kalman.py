@@ -105,6 +105,7 @@ class DecoupledFeatureJacobianFilter:
         self.alpha = float(alpha)
         self._noise = np.diag(np.concatenate([[float(beta_s)], np.full(self.n, float(beta))]))
         self._state = np.zeros((self.m, self.n + 1))  # row j: [s_j, dJ_j/dq]
+        self._identity = np.eye(self.n + 1)
         self._covariance = np.eye(self.n + 1)
 
     def start(self, s: np.ndarray, jacobian: np.ndarray, jacobian_variance: float) -> None:
@@ -119,18 +120,16 @@ class DecoupledFeatureJacobianFilter:
 
     def update(self, w: np.ndarray, y: np.ndarray) -> None:
         """As ``FeatureJacobianFilter.update``."""
-        transition = np.eye(self.n + 1)
+        transition = self._identity.copy()
         transition[0, 1:] = w
-        self._state = self._state @ transition.T
+        self._state[:, 0] += self._state[:, 1:] @ w
         covariance = transition @ self._covariance @ transition.T + self._noise
-        innovation_variance = covariance[0, 0] + self.alpha
-        gain = covariance[:, 0] / innovation_variance
+        gain = covariance[:, 0] / (covariance[0, 0] + self.alpha)
         self._state += np.outer(np.asarray(y, float) - self._state[:, 0], gain)
         # Joseph form, as filterpy's update uses, so the two agree to rounding
-        keep = np.eye(self.n + 1)
+        keep = self._identity.copy()
         keep[:, 0] -= gain
-        covariance = keep @ covariance @ keep.T + self.alpha * np.outer(gain, gain)
-        self._covariance = covariance
+        self._covariance = keep @ covariance @ keep.T + self.alpha * np.outer(gain, gain)
 
     @property
     def features(self) -> np.ndarray:
