@@ -1,4 +1,5 @@
-"""The wheel carries the MJCF assets, and an installed (non-editable) copy finds them."""
+"""The wheel carries the MJCF assets, the RL hyperparameters and the shipped policies,
+and an installed (non-editable) copy finds the assets."""
 
 from __future__ import annotations
 
@@ -33,6 +34,9 @@ def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
         assert f"pkm_gym/_assets/mjcf/{robot}.xml" in names
     for package in ("pkm_gym", "controllers", "benchmarks"):
         assert f"{package}/__init__.py" in names
+    assert "controllers/rl_hyperparams.toml" in names
+    for model in ("3j_sac", "3j_ppo", "6j_sac"):
+        assert f"controllers/models/puma560_eye_to_hand_{model}/model.zip" in names
 
     target = tmp_path / "site"
     subprocess.run(
