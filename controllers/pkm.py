@@ -47,12 +47,15 @@ class PKMController(Controller):
         explored so far, so exploring moves also head for the goal (not in the report;
         on 100 local 6-joint tasks of each env it cut the median iterations by 1 to 2.5).
       reexplore: re-explore when a singularity was crossed: ``orientation_sign`` of
-        consecutive estimates is -1 (square J, the report's test); with more features
-        than joints, also the step just taken must have failed to reduce the error, as
-        steps across a fold do. (Without that, flips of J's weakest direction fired 52
-        re-explorations on 100 local 6-joint PUMA tasks and cost more iterations than
-        they saved: median 34.5 against 33 with it; see the closing note of the
-        controllers issue.)
+        consecutive estimates is -1. With square J (m = n) this is the report's test.
+      reexplore_overdetermined: apply it with more features than joints too, where it
+        also needs the step just taken to have failed to reduce the error, as a step
+        across a fold does. Off by default: a map from n joints to m > n features is
+        rank-deficient only on a set of codimension m - n + 1 (3 for 8 features and 6
+        joints), which a path generically misses, so there the sign flips come from
+        the estimate's weakest direction. Measured on 100 local tasks of each 3- and
+        6-joint env, it never raised the success rate by more than one task and cost
+        2.5 median iterations on the 6-joint PUMA with the fixed camera (30.5 to 28).
       boost_after: steps without a new best error (by 1 %) that count as a local minimum.
       kalman: ``"decoupled"`` (one small filter shared by all features, fast) or
         ``"filterpy"`` (the full filter; the same numbers, ~6x slower per update).
@@ -78,6 +81,7 @@ class PKMController(Controller):
         explore_step: float | None = None,
         explore_return: bool = False,
         reexplore: bool = True,
+        reexplore_overdetermined: bool = False,
         boost_after: int = 12,
         boost_steps: int = 3,
         keep_in_view: bool = True,
@@ -101,6 +105,7 @@ class PKMController(Controller):
             split is True or (split == "auto" and law == "gradient")
         )
         self.reexplore = bool(reexplore)
+        self.reexplore_overdetermined = bool(reexplore_overdetermined)
         self.explore_progress = bool(explore_progress)
         self.boost_after, self.boost_steps = int(boost_after), int(boost_steps)
         self.jacobian_variance = float(jacobian_variance)
@@ -169,7 +174,10 @@ class PKMController(Controller):
             self.reexplore
             and previous is not None
             and orientation_sign(previous, self.jacobian_estimate) < 0
-            and (self._square or (bool(self._costs) and cost >= self._costs[-1]))
+            and (
+                self._square
+                or (self.reexplore_overdetermined and bool(self._costs) and cost >= self._costs[-1])
+            )
         ):
             self.log("singularity: re-explore")
             return self.to_action(self._start_exploring(s, q))

@@ -286,6 +286,16 @@ def test_crossing_the_crease_triggers_reexploration_and_succeeds() -> None:
     assert _det_sign(env, info["privileged_q"]) == _det_sign(env, CREASE_GOAL)
 
 
+def test_overdetermined_reexploration_is_opt_in() -> None:
+    """With 8 features and 6 joints the default never re-explores; the opt-in test (sign
+    flip of det(J_prev^T J) across a step that failed) does, on seed 9 of these tasks."""
+    env = make_env(PUMA_E2H, goal_radius=1.0)
+    for flag, expected in ((False, False), (True, True)):
+        pkm = controllers.make("pkm", env, reexplore_overdetermined=flag)
+        run_episode(env, pkm, 9)
+        assert ("singularity: re-explore" in [e for _, e in pkm.events]) == expected
+
+
 def test_local_minimum_triggers_the_gain_boost() -> None:
     env = make_env(PUMA_E2H, n_joints=2, n_markers=1)
     pkm = controllers.make("pkm", env, explore_progress=False)
