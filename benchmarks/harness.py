@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from benchmarks.episode import make_controller, run_episode
 from benchmarks.suites import Suite
+from pkm_gym.atomic_files import write_text_atomic
 
 Job = tuple[int, str, int]  # (suite index, controller spec, seed)
 
@@ -99,9 +100,7 @@ def run_benchmark(
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file and a rename."""
-    temporary = path.with_name(f".{path.name}.partial")
-    temporary.write_text(text)
-    os.replace(temporary, path)
+    write_text_atomic(path, text)
 
 
 def write_episodes(records: list[dict[str, Any]], path: Path) -> None:

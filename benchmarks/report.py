@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks.harness import write_atomic  # noqa: E402
+from pkm_gym.atomic_files import atomic_path  # noqa: E402
 
 COLUMNS = [
     "suite",
@@ -243,10 +244,11 @@ def plot_episode_error(record: dict[str, Any], path: Path) -> None:
 
 
 def _save(figure: plt.Figure, path: Path) -> None:
-    temporary = path.with_name(f".{path.stem}.partial{path.suffix}")
-    figure.savefig(temporary, dpi=110)
-    plt.close(figure)
-    temporary.replace(path)
+    try:
+        with atomic_path(path) as temporary:
+            figure.savefig(temporary, dpi=110)
+    finally:
+        plt.close(figure)
 
 
 def write_report(records: list[dict[str, Any]], out_dir: Path) -> list[dict[str, Any]]:

@@ -18,7 +18,6 @@ import pickle
 import platform
 import sys
 import time
-import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,6 +34,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 import pkm_gym  # noqa: F401  (registers the env ids; sets the headless GL default)
+from pkm_gym.atomic_files import write_bytes_atomic
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -139,17 +139,6 @@ def _build_model(algo: str, hp: dict[str, Any], venv: VecEnv, seed: int) -> Base
             raise ValueError(f"unknown replay_buffer_class {name!r}; valid: {list(REPLAY_BUFFERS)}")
         kwargs["replay_buffer_class"] = REPLAY_BUFFERS[name]
     return ALGORITHMS[algo](hp["policy"], venv, seed=seed, device="cpu", verbose=0, **kwargs)
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then rename it to ``path``."""
-    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.partial")
-    try:
-        temporary.write_bytes(data)
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
 
 
 def _curve_csv(rows: list[tuple[int, float, int, bool]]) -> bytes:
@@ -267,15 +256,15 @@ def train(
     model_path = out_dir / "model.zip"
     buffer = io.BytesIO()
     model.save(buffer)
-    _write_atomic(model_path, buffer.getvalue())
+    write_bytes_atomic(model_path, buffer.getvalue())
     vecnormalize_path = None
     if isinstance(venv, VecNormalize):
         vecnormalize_path = out_dir / f"{model_path.stem}{VECNORMALIZE_SUFFIX}"
-        _write_atomic(vecnormalize_path, pickle.dumps(venv))
+        write_bytes_atomic(vecnormalize_path, pickle.dumps(venv))
     rows = recorder.rows
     csv_path, png_path = out_dir / "learning_curve.csv", out_dir / "learning_curve.png"
-    _write_atomic(csv_path, _curve_csv(rows))
-    _write_atomic(png_path, _curve_png(rows, f"{algo.upper()} on {env_id} {env_kwargs}"))
+    write_bytes_atomic(csv_path, _curve_csv(rows))
+    write_bytes_atomic(png_path, _curve_png(rows, f"{algo.upper()} on {env_id} {env_kwargs}"))
     successes = np.array([row[3] for row in rows[-ROLLING_EPISODES:]], dtype=float)
     final_success_rate = float(successes.mean()) if len(successes) else 0.0
     record = {
@@ -295,7 +284,7 @@ def train(
         "machine": machine,
     }
     metadata_path = out_dir / "training.json"
-    _write_atomic(metadata_path, (json.dumps(record, indent=2) + "\n").encode())
+    write_bytes_atomic(metadata_path, (json.dumps(record, indent=2) + "\n").encode())
     return TrainResult(
         model=model_path,
         vecnormalize=vecnormalize_path,

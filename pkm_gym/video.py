@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import uuid
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from pkm_gym.atomic_files import atomic_path
 
 SUFFIXES = (".mp4", ".gif")
 TEXT_SCALE = 0.5  # OpenCV font scale: about 11 px tall glyphs
@@ -145,12 +146,6 @@ def write_video(frames: Iterable[np.ndarray], path: str | os.PathLike, fps: floa
         writer = _write_gif
     else:
         writer = _write_mp4_imageio if _imageio_available() else _write_mp4_opencv
-    # Same folder (so the rename is atomic), same suffix (the writers go by it).
-    temporary = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:12]}.partial{suffix}")
-    try:
+    with atomic_path(path) as temporary:
         writer(checked, temporary, float(fps))
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
     return path
