@@ -276,6 +276,8 @@ class PKMEnv(gym.Env, EzPickle):
             projection_t, offset = self._fixed_view
             homogeneous = points @ projection_t + offset
             depths = homogeneous[:, 2]
+            if depths.min() > 0:
+                return homogeneous[:, :2] / homogeneous[:, 2:], depths
             with np.errstate(divide="ignore", invalid="ignore"):
                 return homogeneous[:, :2] / homogeneous[:, 2:], depths
         rotation_t = data.cam_xmat[self._cam_id].reshape(3, 3) * MUJOCO_TO_OPTICAL_AXES
