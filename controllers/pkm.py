@@ -170,14 +170,14 @@ class PKMController(Controller):
 
         error = feature_vector(info, "goal_px") - s
         cost = float(np.linalg.norm(error))
+        watching = self._square or (
+            self.reexplore_overdetermined and bool(self._costs) and cost >= self._costs[-1]
+        )
         if (
             self.reexplore
+            and watching
             and previous is not None
             and orientation_sign(previous, self.jacobian_estimate) < 0
-            and (
-                self._square
-                or (self.reexplore_overdetermined and bool(self._costs) and cost >= self._costs[-1])
-            )
         ):
             self.log("singularity: re-explore")
             return self.to_action(self._start_exploring(s, q))
