@@ -76,8 +76,12 @@ class BroydenController(Controller):
                 self.exploration.observe(s, q)
             self._first = False
             if not self.exploration.done:
-                progress = self.exploring_progress(self.exploration, info, q, self.damping)
-                move = self.exploration.next_move(progress if self.explore_progress else None)
+                progress = (
+                    self.exploring_progress(self.exploration, info, q, self.damping)
+                    if self.explore_progress
+                    else None
+                )
+                move = self.exploration.next_move(progress)
                 return self.to_action(move)
             self.jacobian_estimate = self.exploration.jacobian()
             self.phase = "servo"

@@ -160,8 +160,12 @@ class PKMController(Controller):
                 self.exploration.observe(s, q)
             self._first = False
             if not self.exploration.done:
-                progress = self.exploring_progress(self.exploration, info, q, self.damping)
-                move = self.exploration.next_move(progress if self.explore_progress else None)
+                progress = (
+                    self.exploring_progress(self.exploration, info, q, self.damping)
+                    if self.explore_progress
+                    else None
+                )
+                move = self.exploration.next_move(progress)
                 return self.to_action(move)
             self.filter.start(s, self.exploration.jacobian(), self.jacobian_variance)
             self._costs, self._path = [], []
