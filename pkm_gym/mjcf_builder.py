@@ -40,6 +40,10 @@ MARKERS_IN_HAND = (
 WRIST_CAMERA_POS = (0.0, 0.0, 0.125)
 WRIST_CAMERA_FOVY_DEG = 60.0
 FIXED_CAMERA_FOVY_DEG = 45.0
+# Scene (video) camera relative to the fixed camera: turned about the vertical through
+# the fixed camera's target, and at this fraction of its distance.
+SCENE_CAMERA_TURN_DEG = 70.0
+SCENE_CAMERA_DISTANCE = 0.9
 
 # Geom groups: the renderer hides a group to leave objects out of a feature frame.
 GROUP_ARM = 0
@@ -195,6 +199,17 @@ def _quat(rotation: np.ndarray) -> np.ndarray:
     z = np.copysign(z, m[1, 0] - m[0, 1])
     q = np.array([w, x, y, z])
     return q / np.linalg.norm(q)
+
+
+def _scene_camera_eye(fixed_eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The scene (video) camera: the fixed camera's view turned 70 deg about the
+    vertical through its target and brought to 0.9 of its distance, so that videos show
+    the arm from a second side and larger."""
+    turn = np.radians(SCENE_CAMERA_TURN_DEG)
+    rotation = np.array(
+        [[np.cos(turn), -np.sin(turn), 0.0], [np.sin(turn), np.cos(turn), 0.0], [0, 0, 1.0]]
+    )
+    return target + SCENE_CAMERA_DISTANCE * (rotation @ (fixed_eye - target))
 
 
 def _look_at_xyaxes(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -367,7 +382,7 @@ def build_mjcf(robot: Robot) -> str:
         f'    <camera name="fixed_cam" pos="{_vec(eye)}" xyaxes="{_vec(xyaxes)}" '
         f'fovy="{_num(FIXED_CAMERA_FOVY_DEG)}"/>'
     )
-    scene_eye = eye * 1.35 + np.array([0.0, 0.0, 0.3])
+    scene_eye = _scene_camera_eye(eye, np.array(style.fixed_camera_target))
     emit(
         f'    <camera name="scene_cam" pos="{_vec(scene_eye)}" '
         f'xyaxes="{_vec(_look_at_xyaxes(scene_eye, np.array(style.fixed_camera_target)))}" '

@@ -35,7 +35,7 @@
     <geom name="pedestal" type="cylinder" fromto="0 0 0 0 0 0.17" size="0.19" material="accent" group="1"/>
     <geom name="base_plate" type="cylinder" fromto="0 0 0 0 0 0.02" size="0.38" material="accent" group="1"/>
     <camera name="fixed_cam" pos="2.5 -2.3 2.1" xyaxes="0.737154140201 0.675724628517 0 -0.282754446626 0.308459396319 0.908241555829" fovy="45"/>
-    <camera name="scene_cam" pos="3.375 -3.105 3.135" xyaxes="0.721589751992 0.692320900898 0 -0.343176376859 0.357684646449 0.868499664974" fovy="45"/>
+    <camera name="scene_cam" pos="3.00693594468 1.22182787957 1.95" xyaxes="-0.382851882416 0.923809740223 0 -0.386564734894 -0.16020294005 0.908241555829" fovy="45"/>
     <body name="landmark_board" pos="0.8 0.2 0">
       <geom type="box" pos="0 0 0.003" size="0.16 0.16 0.003" material="board" group="3"/>
       <site name="landmark0" pos="0.08 0 0.024" size="0.018" material="mark_red" group="3"/>

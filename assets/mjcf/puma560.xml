@@ -35,7 +35,7 @@
     <geom name="pedestal" type="cylinder" fromto="0 0 0 0 0 0.5018" size="0.1" material="accent" group="1"/>
     <geom name="base_plate" type="cylinder" fromto="0 0 0 0 0 0.02" size="0.2" material="accent" group="1"/>
     <camera name="fixed_cam" pos="1.9 -1.75 1.75" xyaxes="0.726468416955 0.687199853876 0 -0.261952776202 0.27692150627 0.924497280907" fovy="45"/>
-    <camera name="scene_cam" pos="2.565 -2.3625 2.6625" xyaxes="0.713959152941 0.700187352022 0 -0.34627218018 0.353082916643 0.869153629233" fovy="45"/>
+    <camera name="scene_cam" pos="2.25326993935 1.0105523391 1.645" xyaxes="-0.397289799604 0.917693203162 0 -0.34981422204 -0.151442357527 0.924497280907" fovy="45"/>
     <body name="landmark_board" pos="0.55 0.15 0">
       <geom type="box" pos="0 0 0.003" size="0.16 0.16 0.003" material="board" group="3"/>
       <site name="landmark0" pos="0.08 0 0.024" size="0.018" material="mark_red" group="3"/>
