@@ -26,6 +26,23 @@ def transition_matrix(w: np.ndarray, n_features: int) -> np.ndarray:
     return transition
 
 
+def noise_variances(alpha: float, beta: float, beta_s: float | None) -> tuple[float, float, float]:
+    """(alpha, beta, beta_s) as floats, beta_s = beta when None (the report's single
+    beta); ValueError unless alpha > 0 and both betas >= 0."""
+    beta_s = beta if beta_s is None else beta_s
+    if alpha <= 0 or beta < 0 or beta_s < 0:
+        raise ValueError(f"need alpha > 0, beta >= 0, beta_s >= 0; got {alpha}, {beta}, {beta_s}")
+    return float(alpha), float(beta), float(beta_s)
+
+
+def checked_jacobian(jacobian: np.ndarray, m: int, n: int) -> np.ndarray:
+    """``jacobian`` as a float (m, n) array, px/rad; ValueError for another shape."""
+    jacobian = np.asarray(jacobian, dtype=float)
+    if jacobian.shape != (m, n):
+        raise ValueError(f"jacobian must be {(m, n)}, got {jacobian.shape}")
+    return jacobian
+
+
 class FeatureJacobianFilter:
     """Tracks s (px) and J (px/rad) from the features measured after each move."""
 
@@ -37,13 +54,9 @@ class FeatureJacobianFilter:
         beta: float,
         beta_s: float | None = None,
     ) -> None:
-        beta_s = beta if beta_s is None else beta_s
-        if alpha <= 0 or beta < 0 or beta_s < 0:
-            raise ValueError(
-                f"need alpha > 0, beta >= 0, beta_s >= 0; got {alpha}, {beta}, {beta_s}"
-            )
+        alpha, beta, beta_s = noise_variances(alpha, beta, beta_s)
         self.m, self.n = int(n_features), int(n_joints)
-        self.alpha, self.beta, self.beta_s = float(alpha), float(beta), float(beta_s)
+        self.alpha, self.beta, self.beta_s = alpha, beta, beta_s
         self.kf = KalmanFilter(dim_x=self.m * (self.n + 1), dim_z=self.m)
         self.kf.H = np.hstack([np.eye(self.m), np.zeros((self.m, self.m * self.n))])
         self.kf.R = self.alpha * np.eye(self.m)
@@ -54,9 +67,7 @@ class FeatureJacobianFilter:
     def start(self, s: np.ndarray, jacobian: np.ndarray, jacobian_variance: float) -> None:
         """Initial state: features ``s`` (m,) px, ``jacobian`` (m, n) px/rad, with variance
         alpha on s and ``jacobian_variance`` ((px/rad)^2) on each Jacobian entry."""
-        jacobian = np.asarray(jacobian, dtype=float)
-        if jacobian.shape != (self.m, self.n):
-            raise ValueError(f"jacobian must be {(self.m, self.n)}, got {jacobian.shape}")
+        jacobian = checked_jacobian(jacobian, self.m, self.n)
         self.kf.x = np.concatenate([np.asarray(s, float), jacobian.ravel()])[:, None]
         variances = np.concatenate(
             [np.full(self.m, self.alpha), np.full(self.m * self.n, float(jacobian_variance))]
@@ -96,23 +107,17 @@ class DecoupledFeatureJacobianFilter:
         beta: float,
         beta_s: float | None = None,
     ) -> None:
-        beta_s = beta if beta_s is None else beta_s
-        if alpha <= 0 or beta < 0 or beta_s < 0:
-            raise ValueError(
-                f"need alpha > 0, beta >= 0, beta_s >= 0; got {alpha}, {beta}, {beta_s}"
-            )
+        alpha, beta, beta_s = noise_variances(alpha, beta, beta_s)
         self.m, self.n = int(n_features), int(n_joints)
-        self.alpha = float(alpha)
-        self._noise = np.diag(np.concatenate([[float(beta_s)], np.full(self.n, float(beta))]))
+        self.alpha = alpha
+        self._noise = np.diag(np.concatenate([[beta_s], np.full(self.n, beta)]))
         self._state = np.zeros((self.m, self.n + 1))  # row j: [s_j, dJ_j/dq]
         self._identity = np.eye(self.n + 1)
         self._covariance = np.eye(self.n + 1)
 
     def start(self, s: np.ndarray, jacobian: np.ndarray, jacobian_variance: float) -> None:
         """As ``FeatureJacobianFilter.start``."""
-        jacobian = np.asarray(jacobian, dtype=float)
-        if jacobian.shape != (self.m, self.n):
-            raise ValueError(f"jacobian must be {(self.m, self.n)}, got {jacobian.shape}")
+        jacobian = checked_jacobian(jacobian, self.m, self.n)
         self._state = np.hstack([np.asarray(s, float)[:, None], jacobian])
         self._covariance = np.diag(
             np.concatenate([[self.alpha], np.full(self.n, float(jacobian_variance))])
