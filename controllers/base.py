@@ -73,19 +73,30 @@ class Controller(ABC):
         """``law(J, e)`` solved again without the joints blocked at a limit (rad)."""
         return step_within_limits(law, jacobian, error, q, self._q_low, self._q_high)
 
-    def exploring_progress(
-        self, exploration: Exploration, info: dict[str, Any], q: np.ndarray, damping: float
+    def exploring_move(
+        self,
+        exploration: Exploration,
+        info: dict[str, Any],
+        q: np.ndarray,
+        damping: float,
+        progress: bool,
     ) -> np.ndarray | None:
-        """The damped Gauss-Newton step (rad) on the joints ``exploration`` has measured
-        so far, within the limits and the action bound; None before the first."""
-        joints = exploration.explored()
-        if len(joints) == 0:
+        """Record what the last exploratory move measured, then the next move (rad), or
+        None once exploration is done. With ``progress`` the move also carries the damped
+        Gauss-Newton step on the joints measured so far (within the limits and the
+        action bound), so that exploring heads for the goal."""
+        exploration.observe(feature_vector(info), q)
+        if exploration.done:
             return None
+        joints = exploration.explored()
+        if not progress or len(joints) == 0:
+            return exploration.next_move()
         columns = np.zeros((len(feature_vector(info)), self.n_joints))
         columns[:, joints] = exploration.partial_jacobian()
         error = feature_vector(info, "goal_px") - feature_vector(info)
         law = partial(gauss_newton_step, damping=damping)
-        return fit_to_step(self.limited_step(law, columns, error, q), self.max_step)
+        step = fit_to_step(self.limited_step(law, columns, error, q), self.max_step)
+        return exploration.next_move(step)
 
     def log(self, event: str) -> None:
         """Record an event (e.g. ``"re-explore"``) at the current iteration."""

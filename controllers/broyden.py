@@ -66,22 +66,15 @@ class BroydenController(Controller):
         self.phase = "explore"
         self.jacobian_estimate = None
         self.exploration.start(feature_vector(info), self.joint_angles(obs))
-        self._first = True
         self._previous: tuple[np.ndarray, np.ndarray] | None = None
 
     def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
         s, q = feature_vector(info), self.joint_angles(obs)
         if self.phase == "explore":
-            if not self._first:
-                self.exploration.observe(s, q)
-            self._first = False
-            if not self.exploration.done:
-                progress = (
-                    self.exploring_progress(self.exploration, info, q, self.damping)
-                    if self.explore_progress
-                    else None
-                )
-                move = self.exploration.next_move(progress)
+            move = self.exploring_move(
+                self.exploration, info, q, self.damping, self.explore_progress
+            )
+            if move is not None:
                 return self.to_action(move)
             self.jacobian_estimate = self.exploration.jacobian()
             self.phase = "servo"

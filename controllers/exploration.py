@@ -43,6 +43,7 @@ class Exploration:
         self._pending: list[int] = []
         self._undo: np.ndarray | None = None
         self._undoing = False
+        self._awaiting = False  # a move was issued and its outcome not yet observed
         self._moves: list[np.ndarray] = []
         self._changes: list[np.ndarray] = []
         self._last: tuple[np.ndarray, np.ndarray] | None = None
@@ -52,6 +53,7 @@ class Exploration:
         """Begin at features ``s`` (px) and joint angles ``q`` (rad)."""
         q = np.asarray(q, float)
         self._pending, self._undo, self._undoing = list(range(self.n_joints)), None, False
+        self._awaiting = False
         self._moves, self._changes = [], []
         self._last = (np.asarray(s, float).copy(), q.copy())
         self._signs = np.where(self.q_high - q >= q - self.q_low, 1.0, -1.0)
@@ -76,6 +78,7 @@ class Exploration:
         """The joint displacement (rad) to command now. ``progress`` (rad, nonzero only
         on explored joints) is added to a perturbation: the move then also heads for the
         goal, and the fit still separates the columns."""
+        self._awaiting = True
         if self._undo is not None:
             move, self._undo, self._undoing = self._undo, None, True
             return move
@@ -107,9 +110,13 @@ class Exploration:
         return self.delta * max(room / 2, 0.0) / largest_shift or self.delta / 10
 
     def observe(self, s: np.ndarray, q: np.ndarray) -> None:
-        """Record the features (px) and joint angles (rad) reached by the last move."""
+        """Record the features (px) and joint angles (rad) reached by the last move (none
+        when no move was issued since ``start`` or the last ``observe``)."""
         if self._last is None:
             raise RuntimeError("call start() before observe()")
+        if not self._awaiting:
+            return
+        self._awaiting = False
         s, q = np.asarray(s, float), np.asarray(q, float)
         move = q - self._last[1]
         self._moves.append(move)

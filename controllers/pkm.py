@@ -150,22 +150,15 @@ class PKMController(Controller):
         self.gain = self.nominal_gain
         self.phase = "explore"
         self.exploration.start(feature_vector(info), self.joint_angles(obs))
-        self._first = True
 
     def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
         s, q = feature_vector(info), self.joint_angles(obs)
         previous = None
         if self.phase == "explore":
-            if not self._first:
-                self.exploration.observe(s, q)
-            self._first = False
-            if not self.exploration.done:
-                progress = (
-                    self.exploring_progress(self.exploration, info, q, self.damping)
-                    if self.explore_progress
-                    else None
-                )
-                move = self.exploration.next_move(progress)
+            move = self.exploring_move(
+                self.exploration, info, q, self.damping, self.explore_progress
+            )
+            if move is not None:
                 return self.to_action(move)
             self.filter.start(s, self.exploration.jacobian(), self.jacobian_variance)
             self._costs, self._path = [], []
