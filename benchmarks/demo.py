@@ -7,10 +7,10 @@ import json
 from pathlib import Path
 from typing import Any
 
-from benchmarks.harness import write_atomic
 from benchmarks.report import plot_episode_error, plot_tangents
 from benchmarks.suites import LOCAL_TASKS, Suite
 from benchmarks.video_episode import record_video
+from pkm_gym.atomic_files import write_text_atomic
 
 DEMO_SUITE = Suite("pkm_gym/Puma560EyeToHand-v0", {"n_joints": 6, **LOCAL_TASKS}, (1,))
 
@@ -26,7 +26,7 @@ def run_demo(out_dir: Path, seed: int = 1, gif: bool = False) -> dict[str, Any]:
     plot_episode_error(record, out_dir / "demo_error.png")
     if "tangents" in record:
         plot_tangents(record, out_dir / "demo_jacobian_tracking.png")
-    write_atomic(out_dir / "demo_episode.json", json.dumps(record) + "\n")
+    write_text_atomic(out_dir / "demo_episode.json", json.dumps(record) + "\n")
     return record
 
 

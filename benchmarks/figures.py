@@ -15,7 +15,7 @@ from benchmarks.figures_fixed_camera import figures_2_5_2_6
 from benchmarks.figures_positioning import figure_3_2
 from benchmarks.figures_sequences import figures_3_3_3_4
 from benchmarks.figures_table_wrist import figure_2_3, table_2_1
-from benchmarks.harness import write_atomic
+from pkm_gym.atomic_files import write_text_atomic
 
 __all__ = ["FigureCheck", "make_figures"]
 
@@ -36,7 +36,7 @@ def make_figures(out_dir: Path, quick: bool = False) -> list[FigureCheck]:
         *figure_3_2(out_dir, sampling),
         *figures_3_3_3_4(out_dir, sampling),
     ]
-    write_atomic(out_dir / MARKDOWN_FILE, figures_markdown(checks, quick))
+    write_text_atomic(out_dir / MARKDOWN_FILE, figures_markdown(checks, quick))
     return checks
 
 

@@ -5,13 +5,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import gymnasium as gym
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 
 import pkm_gym  # noqa: E402, F401  (registers the envs, sets the headless GL default)
 
@@ -66,9 +64,3 @@ def make_env(env_id: str, **kwargs) -> gym.Env:
     env = gym.make(env_id, **kwargs)
     env.reset(seed=SETUP_SEED)
     return env
-
-
-def save_figure(figure: plt.Figure, path: Path) -> None:
-    """Write ``figure`` as a PNG at ``path`` and close it."""
-    figure.savefig(path, dpi=110)
-    plt.close(figure)

@@ -18,10 +18,10 @@ from benchmarks.figures_common import (
     FigureCheck,
     Sampling,
     make_env,
-    save_figure,
 )
 from benchmarks.figures_conics import ConicFit, fit_conic, line_width_px
 from benchmarks.figures_maps import GridSample, PointMap, crease_offset, joint_pose, roots_on_grid
+from benchmarks.report import save_figure
 
 SURFACE_FILE = "fig_2_7_2_8.png"
 SECTIONS_FILE = "fig_2_7_2_8_sections.png"

@@ -19,7 +19,6 @@ from benchmarks.figures_common import (
     FigureCheck,
     Sampling,
     make_env,
-    save_figure,
 )
 from benchmarks.figures_conics import ConicFit, fit_conic, line_width_px
 from benchmarks.figures_maps import (
@@ -31,6 +30,7 @@ from benchmarks.figures_maps import (
     joint_pose,
     roots_on_grid,
 )
+from benchmarks.report import save_figure
 
 SURFACE_FILE = "fig_2_5_2_6.png"
 SECTIONS_FILE = "fig_2_5_2_6_sections.png"

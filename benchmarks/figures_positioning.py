@@ -17,9 +17,9 @@ from benchmarks.figures_common import (
     TWO_DOF_FIXED_CAMERA,
     FigureCheck,
     Sampling,
-    save_figure,
 )
 from benchmarks.figures_maps import PointMap
+from benchmarks.report import save_figure
 
 FILE = "fig_3_2.png"
 CONTROLLER = "pkm"

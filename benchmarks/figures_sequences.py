@@ -13,8 +13,8 @@ import numpy as np
 
 import controllers
 from benchmarks.episode import Episode
-from benchmarks.figures_common import FIXED_CAMERA_ENV, FigureCheck, Sampling, save_figure
-from benchmarks.report import plot_tangents
+from benchmarks.figures_common import FIXED_CAMERA_ENV, FigureCheck, Sampling
+from benchmarks.report import plot_tangents, save_figure
 
 STRIP_FILE = "fig_3_3.png"
 TANGENT_FILE = "fig_3_4.png"

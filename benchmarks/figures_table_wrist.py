@@ -15,9 +15,9 @@ from benchmarks.figures_common import (
     FigureCheck,
     Sampling,
     make_env,
-    save_figure,
 )
 from benchmarks.figures_maps import PointMap, joint_pose
+from benchmarks.report import save_figure
 from pkm_gym.envs.pkm_env import TABLE_2_1_HELD
 from pkm_gym.kinematics import PUMA560, forward_kinematics
 

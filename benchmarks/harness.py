@@ -98,13 +98,8 @@ def run_benchmark(
     return records
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    write_text_atomic(path, text)
-
-
 def write_episodes(records: list[dict[str, Any]], path: Path) -> None:
-    write_atomic(path, "".join(json.dumps(record) + "\n" for record in records))
+    write_text_atomic(path, "".join(json.dumps(record) + "\n" for record in records))
 
 
 def machine_description() -> str:
@@ -124,4 +119,4 @@ def write_run_info(
         "machine": machine_description(),
         "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
-    write_atomic(path, json.dumps(info, indent=2) + "\n")
+    write_text_atomic(path, json.dumps(info, indent=2) + "\n")

@@ -20,8 +20,9 @@ from tqdm import tqdm
 
 import controllers
 import pkm_gym  # noqa: F401  (registers the envs, sets the GL default)
-from benchmarks.harness import machine_description, write_atomic
+from benchmarks.harness import machine_description
 from pkm_gym.assets import load_model
+from pkm_gym.atomic_files import write_text_atomic
 from pkm_gym.camera import MUJOCO_TO_OPTICAL_AXES, focal_from_fovy
 from pkm_gym.rendering import open_renderer, scene_option, set_render_quality
 
@@ -295,5 +296,5 @@ def table(result: dict[str, Any]) -> str:
 def run_perf(out: Path, quick: bool = False, progress: bool = True) -> dict[str, Any]:
     """Measure, write the JSON to ``out`` and return the result."""
     result = measure(quick, progress=progress)
-    write_atomic(out, json.dumps(result, indent=2) + "\n")
+    write_text_atomic(out, json.dumps(result, indent=2) + "\n")
     return result

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import io
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -15,8 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from benchmarks.harness import write_atomic  # noqa: E402
-from pkm_gym.atomic_files import atomic_path  # noqa: E402
+from pkm_gym.atomic_files import atomic_path, write_text_atomic  # noqa: E402
 
 COLUMNS = [
     "suite",
@@ -121,64 +121,74 @@ def _grid(count: int) -> tuple[plt.Figure, np.ndarray]:
     return figure, axes.ravel()
 
 
-def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
-    """Median RMS error (px) against iteration, quartiles shaded, per controller; an
-    episode that has ended keeps its final error."""
+def _plot_per_suite(
+    records: list[dict[str, Any]],
+    path: Path,
+    draw: Callable[[plt.Axes, list[dict[str, Any]], str, str], None],
+    finish: Callable[[plt.Axes, str], None],
+) -> None:
+    """A panel per suite: ``draw(axis, episodes, colour, controller)`` for each controller
+    that ran on it, then ``finish(axis, suite)``; the legend goes on the first panel."""
     suites, names = _suites(records), _controllers(records)
     figure, axes = _grid(len(suites))
     groups = _groups(records)
     for axis, suite in zip(axes, suites, strict=False):
         for colour, name in enumerate(names):
             episodes = groups.get((suite, name))
-            if not episodes:
-                continue
-            length = max(len(e["errors_px"]) for e in episodes)
-            padded = np.array(
-                [
-                    e["errors_px"] + [e["errors_px"][-1]] * (length - len(e["errors_px"]))
-                    for e in episodes
-                ]
-            )
-            low, mid, high = np.percentile(np.maximum(padded, 1e-3), [25, 50, 75], axis=0)
-            steps = np.arange(length)
-            axis.plot(steps, mid, color=f"C{colour}", label=name)
-            axis.fill_between(steps, low, high, color=f"C{colour}", alpha=0.2)
+            if episodes:
+                draw(axis, episodes, f"C{colour}", name)
+        finish(axis, suite)
+        axis.set_title(suite, fontsize=9)
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    figure.tight_layout()
+    save_figure(figure, path)
+
+
+def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
+    """Median RMS error (px) against iteration, quartiles shaded, per controller; an
+    episode that has ended keeps its final error."""
+
+    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: str, name: str) -> None:
+        length = max(len(e["errors_px"]) for e in episodes)
+        padded = np.array(
+            [
+                e["errors_px"] + [e["errors_px"][-1]] * (length - len(e["errors_px"]))
+                for e in episodes
+            ]
+        )
+        low, mid, high = np.percentile(np.maximum(padded, 1e-3), [25, 50, 75], axis=0)
+        steps = np.arange(length)
+        axis.plot(steps, mid, color=colour, label=name)
+        axis.fill_between(steps, low, high, color=colour, alpha=0.2)
+
+    def finish(axis: plt.Axes, suite: str) -> None:
         axis.set_yscale("log")
         threshold = next(r for r in records if r["suite"] == suite)["env_kwargs"].get(
             "success_px", 1.0
         )
         axis.axhline(threshold, color="gray", lw=0.8, ls="--", label="success")
-        axis.set_title(suite, fontsize=9)
         axis.set_xlabel("iteration (env steps)")
         axis.set_ylabel("RMS image error (px)")
-        axis.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
-    figure.tight_layout()
-    _save(figure, path)
+
+    _plot_per_suite(records, path, draw, finish)
 
 
 def plot_success_vs_budget(records: list[dict[str, Any]], path: Path) -> None:
     """Fraction of episodes solved within an iteration budget, per controller."""
-    suites, names = _suites(records), _controllers(records)
-    figure, axes = _grid(len(suites))
-    groups = _groups(records)
-    for axis, suite in zip(axes, suites, strict=False):
-        for colour, name in enumerate(names):
-            episodes = groups.get((suite, name))
-            if not episodes:
-                continue
-            budgets = np.arange(0, max(e["iterations"] for e in episodes) + 1)
-            solved = np.array([e["iterations"] if e["success"] else np.inf for e in episodes])
-            rate = [(solved <= b).mean() for b in budgets]
-            axis.step(budgets, rate, where="post", color=f"C{colour}", label=name)
+
+    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: str, name: str) -> None:
+        budgets = np.arange(0, max(e["iterations"] for e in episodes) + 1)
+        solved = np.array([e["iterations"] if e["success"] else np.inf for e in episodes])
+        rate = [(solved <= b).mean() for b in budgets]
+        axis.step(budgets, rate, where="post", color=colour, label=name)
+
+    def finish(axis: plt.Axes, suite: str) -> None:
         axis.set_ylim(0, 1.02)
-        axis.set_title(suite, fontsize=9)
         axis.set_xlabel("iteration budget (env steps)")
         axis.set_ylabel("success rate")
-        axis.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
-    figure.tight_layout()
-    _save(figure, path)
+
+    _plot_per_suite(records, path, draw, finish)
 
 
 def tangent_record(records: list[dict[str, Any]], controller: str = "pkm") -> dict | None:
@@ -207,7 +217,7 @@ def plot_tangents(record: dict[str, Any], path: Path, features: int = 3) -> None
     axes[0][0].legend(fontsize=8)
     figure.suptitle(f"{record['suite']}, {record['controller']}, seed {record['seed']}", fontsize=9)
     figure.tight_layout()
-    _save(figure, path)
+    save_figure(figure, path)
 
 
 def plot_episode_error(record: dict[str, Any], path: Path) -> None:
@@ -240,10 +250,11 @@ def plot_episode_error(record: dict[str, Any], path: Path) -> None:
     axis.grid(alpha=0.3)
     axis.legend(fontsize=8)
     figure.tight_layout()
-    _save(figure, path)
+    save_figure(figure, path)
 
 
-def _save(figure: plt.Figure, path: Path) -> None:
+def save_figure(figure: plt.Figure, path: Path) -> None:
+    """Write ``figure`` as a PNG at ``path`` (whole or not at all) and close it."""
     try:
         with atomic_path(path) as temporary:
             figure.savefig(temporary, dpi=110)
@@ -254,8 +265,8 @@ def _save(figure: plt.Figure, path: Path) -> None:
 def write_report(records: list[dict[str, Any]], out_dir: Path) -> list[dict[str, Any]]:
     """summary.csv, summary.md and the plots into ``out_dir``; returns the rows."""
     rows = summarise(records)
-    write_atomic(out_dir / "summary.csv", summary_csv(rows))
-    write_atomic(out_dir / "summary.md", summary_markdown(rows))
+    write_text_atomic(out_dir / "summary.csv", summary_csv(rows))
+    write_text_atomic(out_dir / "summary.md", summary_markdown(rows))
     plot_error_vs_iteration(records, out_dir / "error_vs_iteration.png")
     plot_success_vs_budget(records, out_dir / "success_vs_budget.png")
     record = tangent_record(records)
