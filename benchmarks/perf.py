@@ -55,9 +55,11 @@ def _alternating_actions(n_joints: int) -> list[np.ndarray]:
     return [(rng.uniform(-0.2, 0.2, n_joints)).astype(np.float32) * (-1) ** i for i in range(64)]
 
 
-def _env_runner(env: gym.Env, seed: int = 0) -> Runner:
-    env.reset(seed=seed)
-    actions = _alternating_actions(env.action_space.shape[0])
+def _env_runner(env: gym.Env, actions: list[np.ndarray] | None = None) -> Runner:
+    """env.step over ``actions`` in turn (default: ``_alternating_actions``), resetting
+    when an episode ends; reset with seed 0 first."""
+    env.reset(seed=0)
+    actions = actions or _alternating_actions(env.action_space.shape[0])
 
     def run(steps: int) -> dict[str, float]:
         start = time.perf_counter()
@@ -208,19 +210,8 @@ def cases() -> list[Case]:
 
 def _reacher() -> Runner:
     env = gym.make("Reacher-v5")
-    env.reset(seed=0)
     env.action_space.seed(0)
-    actions = [env.action_space.sample() for _ in range(64)]
-
-    def run(steps: int) -> dict[str, float]:
-        start = time.perf_counter()
-        for i in range(steps):
-            _, _, terminated, truncated, _ = env.step(actions[i % 64])
-            if terminated or truncated:
-                env.reset()
-        return {"step": time.perf_counter() - start}
-
-    return run
+    return _env_runner(env, [env.action_space.sample() for _ in range(64)])
 
 
 def measure(
