@@ -20,6 +20,7 @@ from benchmarks.figures_common import (
     make_env,
 )
 from benchmarks.figures_conics import ConicFit, fit_conic, line_width_px
+from benchmarks.figures_graph import plot_pkm_graph
 from benchmarks.figures_maps import GridSample, PointMap, crease_offset, joint_pose, roots_on_grid
 from benchmarks.report import save_figure
 
@@ -80,34 +81,16 @@ def sample_eye_in_hand_pkm(env: gym.Env, sampling: Sampling) -> EyeInHandPKM:
 
 
 def _plot_surface(pkm: EyeInHandPKM, path: Path) -> None:
-    colours = np.where(pkm.inside[..., None], to_rgba(INSIDE), to_rgba(OUTSIDE))
-    j1_deg = np.degrees(np.broadcast_to(pkm.j1[:, None], pkm.inside.shape))
-    figure = plt.figure(figsize=(12, 5.6))
-    for index, (elev, azim) in enumerate(((28, -58), (12, 30))):
-        axis = figure.add_subplot(1, 2, index + 1, projection="3d")
-        axis.plot_surface(
-            pkm.sample.pixels[..., 0],
-            pkm.sample.pixels[..., 1],
-            j1_deg,
-            facecolors=colours,
-            rcount=len(pkm.j1),
-            ccount=len(pkm.j2),
-            linewidth=0.1,
-            edgecolor="k",
-            shade=True,
-        )
-        axis.view_init(elev=elev, azim=azim)
-        axis.set_xlabel("image x (px)")
-        axis.set_ylabel("image y (px)")
-        axis.set_zlabel("J1 (deg)")
-        axis.set_title(f"Figure 2.{7 + index}: view {index + 1}", fontsize=10)
-    figure.suptitle(
+    plot_pkm_graph(
+        pkm.sample,
+        pkm.j1,
+        np.where(pkm.inside[..., None], to_rgba(INSIDE), to_rgba(OUTSIDE)),
+        ((28, -58), (12, 30)),
+        7,
         "Graph of the 2-DOF eye-in-hand PKM (far landmark), J1 and J2 over a quarter "
         "revolution; blue: landmark inside the image, gray: outside",
-        fontsize=10,
+        path,
     )
-    figure.tight_layout()
-    save_figure(figure, path)
 
 
 def _plot_sections(pkm: EyeInHandPKM, width: int, height: int, path: Path) -> None:

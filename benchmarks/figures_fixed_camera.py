@@ -21,6 +21,7 @@ from benchmarks.figures_common import (
     make_env,
 )
 from benchmarks.figures_conics import ConicFit, fit_conic, line_width_px
+from benchmarks.figures_graph import plot_pkm_graph
 from benchmarks.figures_maps import (
     GridSample,
     PointMap,
@@ -127,36 +128,21 @@ def sample_fixed_camera_pkm(env: gym.Env, sampling: Sampling) -> FixedCameraPKM:
 
 
 def _plot_surface(pkm: FixedCameraPKM, path: Path) -> None:
-    colours = np.where(pkm.det[..., None] > 0, to_rgba(POSITIVE), to_rgba(NEGATIVE))
-    j1_deg = np.degrees(np.broadcast_to(pkm.j1[:, None], pkm.det.shape))
-    figure = plt.figure(figsize=(12, 5.6))
-    for index, (elev, azim) in enumerate(((28, -58), (8, 28))):
-        axis = figure.add_subplot(1, 2, index + 1, projection="3d")
-        axis.plot_surface(
-            pkm.sample.pixels[..., 0],
-            pkm.sample.pixels[..., 1],
-            j1_deg,
-            facecolors=colours,
-            rcount=len(pkm.j1),
-            ccount=len(pkm.j2),
-            linewidth=0.1,
-            edgecolor="k",
-            shade=True,
-        )
+    def creases(axis: plt.Axes) -> None:
         for crease in pkm.creases:
             axis.plot(*crease.pixels.T, np.degrees(crease.j1), "k-", lw=2.5, zorder=5)
-        axis.view_init(elev=elev, azim=azim)
-        axis.set_xlabel("image x (px)")
-        axis.set_ylabel("image y (px)")
-        axis.set_zlabel("J1 (deg)")
-        axis.set_title(f"Figure 2.{5 + index}: view {index + 1}", fontsize=10)
-    figure.suptitle(
+
+    plot_pkm_graph(
+        pkm.sample,
+        pkm.j1,
+        np.where(pkm.det[..., None] > 0, to_rgba(POSITIVE), to_rgba(NEGATIVE)),
+        ((28, -58), (8, 28)),
+        5,
         "Graph of the 2-DOF fixed-camera PKM (frame-6 origin), J2 over a full turn; "
         "orange det J > 0, blue det J < 0, black: the creases",
-        fontsize=10,
+        path,
+        creases,
     )
-    figure.tight_layout()
-    save_figure(figure, path)
 
 
 def _plot_sections(pkm: FixedCameraPKM, width: int, height: int, path: Path) -> None:
