@@ -29,3 +29,21 @@ def random_configurations(robot: Robot, count: int, seed: int) -> np.ndarray:
     """``count`` configurations (rad) uniform within the joint limits."""
     rng = np.random.default_rng(seed)
     return rng.uniform(robot.q_min, robot.q_max, size=(count, robot.n_joints))
+
+
+def decode_video(path) -> tuple[list[np.ndarray], str]:
+    """All frames (BGR) of a video file, read back with OpenCV, and its four-character
+    codec code."""
+    import cv2
+
+    capture = cv2.VideoCapture(str(path))
+    assert capture.isOpened()
+    codec = int(capture.get(cv2.CAP_PROP_FOURCC)).to_bytes(4, "little").decode()
+    frames = []
+    while True:
+        ok, frame = capture.read()
+        if not ok:
+            break
+        frames.append(frame)
+    capture.release()
+    return frames, codec

@@ -7,6 +7,7 @@ import json
 
 import cv2
 import pytest
+from conftest import decode_video
 
 from benchmarks.episode import parse_controller, split_controller_list
 from benchmarks.harness import run_benchmark
@@ -109,13 +110,7 @@ def test_video_decodes_to_one_frame_per_step(tmp_path) -> None:
     kwargs = {"n_joints": 3, "goal_radius": 0.3, "image_size": [320, 240]}
     suite = Suite("pkm_gym/Puma560EyeToHand-v0", kwargs)
     record = record_video(suite, "ibvs-exact", 0, path)
-    capture = cv2.VideoCapture(str(path))
-    frames = []
-    while True:
-        ok, frame = capture.read()
-        if not ok:
-            break
-        frames.append(frame)
+    frames, _ = decode_video(path)
     assert len(frames) == record["iterations"] + 1
     assert frames[0].shape == (240, 640, 3)  # task view beside scene view
 

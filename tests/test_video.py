@@ -3,9 +3,9 @@ frames written, odd sizes are padded, text lands in the corner only, bad input i
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pytest
+from conftest import decode_video
 
 from pkm_gym import video
 
@@ -15,26 +15,11 @@ def _frames(count: int, width: int, height: int) -> list[np.ndarray]:
     return [np.full((height, width, 3), 30 * i, np.uint8) for i in range(count)]
 
 
-def _decode(path) -> tuple[list[np.ndarray], str]:
-    """All frames (BGR) of a video file and its four-character codec code."""
-    capture = cv2.VideoCapture(str(path))
-    assert capture.isOpened()
-    codec = int(capture.get(cv2.CAP_PROP_FOURCC)).to_bytes(4, "little").decode()
-    frames = []
-    while True:
-        ok, frame = capture.read()
-        if not ok:
-            break
-        frames.append(frame)
-    capture.release()
-    return frames, codec
-
-
 @pytest.mark.parametrize(("size", "padded"), [((160, 120), (160, 120)), ((161, 121), (162, 122))])
 def test_mp4_decodes_to_every_frame_at_even_size(tmp_path, size, padded) -> None:
     frames = _frames(7, *size)
     path = video.write_video(iter(frames), tmp_path / "episode.mp4", fps=20)
-    decoded, codec = _decode(path)
+    decoded, codec = decode_video(path)
     assert codec.lower() in ("h264", "avc1")
     assert len(decoded) == 7
     assert decoded[0].shape == (padded[1], padded[0], 3)
@@ -46,7 +31,7 @@ def test_mp4_decodes_to_every_frame_at_even_size(tmp_path, size, padded) -> None
 def test_mp4_falls_back_to_opencv_without_imageio(tmp_path, monkeypatch) -> None:
     monkeypatch.setattr(video, "_imageio_available", lambda: False)
     path = video.write_video(_frames(5, 161, 121), tmp_path / "episode.mp4", fps=20)
-    decoded, codec = _decode(path)
+    decoded, codec = decode_video(path)
     assert codec == "FMP4"  # how OpenCV reports the mp4v codec it writes
     assert len(decoded) == 5
     assert decoded[0].shape == (122, 162, 3)
