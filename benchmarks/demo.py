@@ -7,9 +7,10 @@ import json
 from pathlib import Path
 from typing import Any
 
-from benchmarks.report import plot_episode_error, plot_tangents
-from benchmarks.suites import LOCAL_TASKS, Suite
-from benchmarks.video_episode import record_video
+from pkm_gym.benchmarks.report import plot_episode_error, plot_tangents
+from pkm_gym.benchmarks.suites import LOCAL_TASKS, Suite
+from pkm_gym.benchmarks.video_episode import record_video
+
 from pkm_gym.atomic_files import write_text_atomic
 
 DEMO_SUITE = Suite("pkm_gym/Puma560EyeToHand-v0", {"n_joints": 6, **LOCAL_TASKS}, (1,))

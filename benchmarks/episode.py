@@ -12,7 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import controllers
+from pkm_gym import controllers
 
 _SPEC = re.compile(r"^(?P<name>[^\[\]]+)(\[(?P<params>.*)\])?$")
 

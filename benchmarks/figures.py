@@ -9,12 +9,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from benchmarks.figures_common import FigureCheck, Sampling
-from benchmarks.figures_eye_in_hand import figures_2_7_2_8
-from benchmarks.figures_fixed_camera import figures_2_5_2_6
-from benchmarks.figures_positioning import figure_3_2
-from benchmarks.figures_sequences import figures_3_3_3_4
-from benchmarks.figures_table_wrist import figure_2_3, table_2_1
+from pkm_gym.benchmarks.figures_common import FigureCheck, Sampling
+from pkm_gym.benchmarks.figures_eye_in_hand import figures_2_7_2_8
+from pkm_gym.benchmarks.figures_fixed_camera import figures_2_5_2_6
+from pkm_gym.benchmarks.figures_positioning import figure_3_2
+from pkm_gym.benchmarks.figures_sequences import figures_3_3_3_4
+from pkm_gym.benchmarks.figures_table_wrist import figure_2_3, table_2_1
+
 from pkm_gym.atomic_files import write_text_atomic
 
 __all__ = ["FigureCheck", "make_figures"]

@@ -11,18 +11,23 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import to_rgba
-
-from benchmarks.figures_common import (
+from pkm_gym.benchmarks.figures_common import (
     EYE_IN_HAND_ENV,
     TWO_DOF_EYE_IN_HAND,
     FigureCheck,
     Sampling,
     make_env,
 )
-from benchmarks.figures_conics import ConicFit, fit_conic, line_width_px
-from benchmarks.figures_graph import plot_pkm_graph
-from benchmarks.figures_maps import GridSample, PointMap, crease_offset, joint_pose, roots_on_grid
-from benchmarks.report import save_figure
+from pkm_gym.benchmarks.figures_conics import ConicFit, fit_conic, line_width_px
+from pkm_gym.benchmarks.figures_graph import plot_pkm_graph
+from pkm_gym.benchmarks.figures_maps import (
+    GridSample,
+    PointMap,
+    crease_offset,
+    joint_pose,
+    roots_on_grid,
+)
+from pkm_gym.benchmarks.report import save_figure
 
 SURFACE_FILE = "fig_2_7_2_8.png"
 SECTIONS_FILE = "fig_2_7_2_8_sections.png"

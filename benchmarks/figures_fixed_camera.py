@@ -12,17 +12,16 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap, to_rgba
-
-from benchmarks.figures_common import (
+from pkm_gym.benchmarks.figures_common import (
     FIXED_CAMERA_ENV,
     TWO_DOF_FIXED_CAMERA,
     FigureCheck,
     Sampling,
     make_env,
 )
-from benchmarks.figures_conics import ConicFit, fit_conic, line_width_px
-from benchmarks.figures_graph import plot_pkm_graph
-from benchmarks.figures_maps import (
+from pkm_gym.benchmarks.figures_conics import ConicFit, fit_conic, line_width_px
+from pkm_gym.benchmarks.figures_graph import plot_pkm_graph
+from pkm_gym.benchmarks.figures_maps import (
     GridSample,
     PointMap,
     View,
@@ -31,7 +30,7 @@ from benchmarks.figures_maps import (
     joint_pose,
     roots_on_grid,
 )
-from benchmarks.report import save_figure
+from pkm_gym.benchmarks.report import save_figure
 
 SURFACE_FILE = "fig_2_5_2_6.png"
 SECTIONS_FILE = "fig_2_5_2_6_sections.png"

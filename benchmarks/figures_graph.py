@@ -9,9 +9,8 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
-
-from benchmarks.figures_maps import GridSample
-from benchmarks.report import save_figure
+from pkm_gym.benchmarks.figures_maps import GridSample
+from pkm_gym.benchmarks.report import save_figure
 
 
 def plot_pkm_graph(

@@ -9,17 +9,17 @@ from pathlib import Path
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-
-import controllers
-from benchmarks.episode import Episode
-from benchmarks.figures_common import (
+from pkm_gym.benchmarks.episode import Episode
+from pkm_gym.benchmarks.figures_common import (
     FIXED_CAMERA_ENV,
     TWO_DOF_FIXED_CAMERA,
     FigureCheck,
     Sampling,
 )
-from benchmarks.figures_maps import PointMap
-from benchmarks.report import save_figure
+from pkm_gym.benchmarks.figures_maps import PointMap
+from pkm_gym.benchmarks.report import save_figure
+
+from pkm_gym import controllers
 
 FILE = "fig_3_2.png"
 CONTROLLER = "pkm"

@@ -10,11 +10,11 @@ from pathlib import Path
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
+from pkm_gym.benchmarks.episode import Episode
+from pkm_gym.benchmarks.figures_common import FIXED_CAMERA_ENV, FigureCheck, Sampling
+from pkm_gym.benchmarks.report import plot_tangents, save_figure
 
-import controllers
-from benchmarks.episode import Episode
-from benchmarks.figures_common import FIXED_CAMERA_ENV, FigureCheck, Sampling
-from benchmarks.report import plot_tangents, save_figure
+from pkm_gym import controllers
 
 STRIP_FILE = "fig_3_3.png"
 TANGENT_FILE = "fig_3_4.png"

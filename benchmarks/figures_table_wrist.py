@@ -8,18 +8,19 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
-
-from benchmarks.figures_common import (
+from pkm_gym.benchmarks.figures_common import (
     FIXED_CAMERA_ENV,
     TWO_DOF_FIXED_CAMERA,
     FigureCheck,
     Sampling,
     make_env,
 )
-from benchmarks.figures_maps import PointMap, joint_pose
-from benchmarks.report import save_figure
+from pkm_gym.benchmarks.figures_maps import PointMap, joint_pose
+from pkm_gym.benchmarks.report import save_figure
+
 from pkm_gym.envs.pkm_env import TABLE_2_1_HELD
-from pkm_gym.kinematics import PUMA560, forward_kinematics
+from pkm_gym.kinematics import forward_kinematics
+from pkm_gym.robots.puma560 import PUMA560
 
 # The report's Table 2.1 (Cucka and Ohya 1994, section 2.2.2), one row per joint:
 # l_i (mm), alpha_i (rad), d_i (mm), beta_i (rad; None where beta_i is q_1 or q_2).

@@ -14,10 +14,10 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+from pkm_gym.benchmarks.episode import make_controller, run_episode
+from pkm_gym.benchmarks.suites import Suite
 from tqdm import tqdm
 
-from benchmarks.episode import make_controller, run_episode
-from benchmarks.suites import Suite
 from pkm_gym.atomic_files import write_text_atomic
 
 Job = tuple[int, str, int]  # (suite index, controller spec, seed)

@@ -16,11 +16,11 @@ from typing import Any
 import gymnasium as gym
 import mujoco
 import numpy as np
+from pkm_gym.benchmarks.harness import machine_description
 from tqdm import tqdm
 
-import controllers
 import pkm_gym  # noqa: F401  (registers the envs, sets the GL default)
-from benchmarks.harness import machine_description
+from pkm_gym import controllers
 from pkm_gym.assets import load_model
 from pkm_gym.atomic_files import write_text_atomic
 from pkm_gym.camera import MUJOCO_TO_OPTICAL_AXES, focal_from_fovy

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
+from pkm_gym.controllers.shipped_models import shipped_models
 
 import pkm_gym  # noqa: F401  (registers the env ids)
-from controllers.shipped_models import shipped_models
 
 # Tasks within 1 rad per joint of the goal: local visual servoing, what these
 # controllers are for. With goals and starts drawn over the whole joint ranges even the

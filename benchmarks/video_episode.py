@@ -9,9 +9,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from pkm_gym.benchmarks.episode import Episode, make_controller
+from pkm_gym.benchmarks.suites import Suite
 
-from benchmarks.episode import Episode, make_controller
-from benchmarks.suites import Suite
 from pkm_gym.video import annotate, side_by_side, write_video
 
 

@@ -9,10 +9,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
-from controllers.exploration import Exploration
-from controllers.joint_limits import step_within_limits
-from controllers.step_laws import gauss_newton_step
+from pkm_gym.controllers.exploration import Exploration
+from pkm_gym.controllers.joint_limits import step_within_limits
+from pkm_gym.controllers.step_laws import gauss_newton_step
 
 
 def feature_vector(info: dict[str, Any], key: str = "features_px") -> np.ndarray:

@@ -9,10 +9,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
-from controllers.base import Controller, feature_vector
-from controllers.exploration import Exploration
-from controllers.step_laws import gauss_newton_step
+from pkm_gym.controllers.base import Controller, feature_vector
+from pkm_gym.controllers.exploration import Exploration
+from pkm_gym.controllers.step_laws import gauss_newton_step
 
 
 def broyden_update(

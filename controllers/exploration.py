@@ -4,8 +4,7 @@ turn by a known displacement, measure the feature change, and return."""
 from __future__ import annotations
 
 import numpy as np
-
-from controllers.view_keeping import border_distance
+from pkm_gym.controllers.view_keeping import border_distance
 
 
 class Exploration:

@@ -10,6 +10,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from pkm_gym.controllers.base import Controller
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
@@ -18,8 +19,6 @@ from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.vec_env import VecNormalize
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
-
-from controllers.base import Controller
 
 #: Statistics of a VecNormalize wrapper saved beside ``model.zip``: ``model_vecnormalize.pkl``.
 VECNORMALIZE_SUFFIX = "_vecnormalize.pkl"

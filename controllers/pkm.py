@@ -9,11 +9,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
-from controllers.base import Controller, feature_vector, fit_to_step
-from controllers.exploration import Exploration
-from controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
-from controllers.step_laws import gauss_newton_step, gradient_step, split_step
+from pkm_gym.controllers.base import Controller, feature_vector, fit_to_step
+from pkm_gym.controllers.exploration import Exploration
+from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
+from pkm_gym.controllers.step_laws import gauss_newton_step, gradient_step, split_step
 
 LAWS = ("gauss-newton", "gradient")
 KALMAN_FILTERS = {"decoupled": DecoupledFeatureJacobianFilter, "filterpy": FeatureJacobianFilter}

@@ -7,12 +7,11 @@ import inspect
 from typing import Any
 
 import gymnasium as gym
-
-from controllers.base import Controller
-from controllers.broyden import BroydenController
-from controllers.ibvs import IBVSExactController, IBVSGoalController
-from controllers.pkm import PKMController
-from controllers.shipped_models import resolve_model
+from pkm_gym.controllers.base import Controller
+from pkm_gym.controllers.broyden import BroydenController
+from pkm_gym.controllers.ibvs import IBVSExactController, IBVSGoalController
+from pkm_gym.controllers.pkm import PKMController
+from pkm_gym.controllers.shipped_models import resolve_model
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
@@ -41,7 +40,7 @@ def make(name: str, env: gym.Env, **params: Any) -> Controller:
     ``"sb3:PATH"`` loads a stable-baselines3 model saved at PATH (``.zip``), or the
     shipped model of that name (``controllers.shipped_models``)."""
     if name.startswith(SB3_PREFIX):
-        from controllers.learned import SB3Policy
+        from pkm_gym.controllers.learned import SB3Policy
 
         return SB3Policy(env, str(resolve_model(name[len(SB3_PREFIX) :])), **params)
     cls = _lookup(name)

@@ -1,5 +1,5 @@
 """Trained stable-baselines3 policies shipped with the package, by name
-(``controllers/models/<name>/model.zip`` beside its training record)."""
+(``models/<name>/model.zip`` beside this module, with its training record)."""
 
 from __future__ import annotations
 

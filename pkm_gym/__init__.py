@@ -8,19 +8,19 @@ __version__ = "0.1.0"
 
 
 def _register() -> None:
-    """Register the four tasks with Gymnasium (ids ``pkm_gym/<Robot><Camera>-v0``)."""
+    """Register every robot x view task with Gymnasium (``pkm_gym.registry.env_id``)."""
     import gymnasium as gym
 
-    for robot, title in (("puma560", "Puma560"), ("js10", "Js10")):
-        for camera, suffix in (("eye_to_hand", "EyeToHand"), ("eye_in_hand", "EyeInHand")):
-            env_id = f"pkm_gym/{title}{suffix}-v0"
-            if env_id not in gym.registry:
-                gym.register(
-                    id=env_id,
-                    entry_point="pkm_gym.envs:PKMEnv",
-                    kwargs={"robot": robot, "camera": camera},
-                    max_episode_steps=200,
-                )
+    from pkm_gym.registry import MAX_EPISODE_STEPS, robot_view_ids
+
+    for env_id, (robot, camera) in robot_view_ids().items():
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id,
+                entry_point="pkm_gym.envs:PKMEnv",
+                kwargs={"robot": robot, "camera": camera},
+                max_episode_steps=MAX_EPISODE_STEPS,
+            )
 
 
 _register()

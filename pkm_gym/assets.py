@@ -7,7 +7,7 @@ from pathlib import Path
 
 import mujoco
 
-from pkm_gym.kinematics import get_robot
+from pkm_gym.robots import get_robot
 
 # The wheel carries assets/mjcf as pkm_gym/_assets/mjcf (see pyproject.toml); a source
 # checkout (editable install) has them beside the package.

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 import pkm_gym  # noqa: F401  (sets the headless GL default before mujoco loads)
-from pkm_gym.kinematics import ROBOTS
+from pkm_gym.robots import ROBOTS
 
 CAMERAS = ("fixed_cam", "wrist_cam")
 
@@ -35,7 +35,7 @@ DEFAULT_CONTROLLERS = "pkm,pkm[law=gradient],broyden,ibvs-exact,ibvs-goal"
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from benchmarks.demo import describe, run_demo
+    from pkm_gym.benchmarks.demo import describe, run_demo
 
     record = run_demo(args.out, args.seed, args.gif)
     print(describe(record, args.out))
@@ -43,7 +43,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _suites(args: argparse.Namespace) -> list:
-    from benchmarks.suites import ad_hoc_suite, get_suite
+    from pkm_gym.benchmarks.suites import ad_hoc_suite, get_suite
 
     if (args.suite is None) == (args.env is None):
         raise ValueError("give either --suite NAME or --env ID (with --seeds)")
@@ -57,9 +57,9 @@ def _suites(args: argparse.Namespace) -> list:
 def _bench(args: argparse.Namespace) -> int:
     import time
 
-    from benchmarks.episode import split_controller_list
-    from benchmarks.harness import run_benchmark, write_episodes, write_run_info
-    from benchmarks.report import write_report
+    from pkm_gym.benchmarks.episode import split_controller_list
+    from pkm_gym.benchmarks.harness import run_benchmark, write_episodes, write_run_info
+    from pkm_gym.benchmarks.report import write_report
 
     suites = _suites(args)
     specs = split_controller_list(args.controllers)
@@ -80,8 +80,8 @@ def _bench(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     import json
 
-    from benchmarks.suites import ad_hoc_suite
-    from controllers.training import train
+    from pkm_gym.benchmarks.suites import ad_hoc_suite
+    from pkm_gym.controllers.training import train
 
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", "0")
     result = train(
@@ -99,8 +99,8 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _video(args: argparse.Namespace) -> int:
-    from benchmarks.suites import ad_hoc_suite
-    from benchmarks.video_episode import record_video
+    from pkm_gym.benchmarks.suites import ad_hoc_suite
+    from pkm_gym.benchmarks.video_episode import record_video
 
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", str(args.seed))
     record = record_video(suite, args.controller, args.seed, args.out, args.fps)
@@ -114,7 +114,7 @@ def _video(args: argparse.Namespace) -> int:
 
 
 def _perf(args: argparse.Namespace) -> int:
-    from benchmarks.perf import run_perf, table
+    from pkm_gym.benchmarks.perf import run_perf, table
 
     result = run_perf(args.out, args.quick, progress=not args.quiet)
     print(table(result), end="")
@@ -123,7 +123,7 @@ def _perf(args: argparse.Namespace) -> int:
 
 
 def _figures(args: argparse.Namespace) -> int:
-    from benchmarks.figures import make_figures
+    from pkm_gym.benchmarks.figures import make_figures
 
     checks = make_figures(args.out, quick=args.quick)
     for check in checks:

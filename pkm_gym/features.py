@@ -13,10 +13,10 @@ import mujoco
 import numpy as np
 
 from pkm_gym.camera import PinholeCamera
-from pkm_gym.mjcf_builder import MARKER_COLOUR_ORDER
+from pkm_gym.registry import MARKER_COLOURS, marker
 
-# OpenCV hue (0..180) of each marker colour; saturation and value must both be high.
-_HUES = {"red": 0, "yellow": 30, "green": 60, "blue": 120}
+# A marker pixel: hue within HUE_TOLERANCE of its marker's (OpenCV 0..180), saturation
+# and value both high.
 HUE_TOLERANCE = 12
 MIN_SATURATION = 160
 MIN_VALUE = 90
@@ -41,10 +41,8 @@ def colour_mask(image_rgb: np.ndarray, colour: str) -> np.ndarray:
 
 
 def _mask_from_hsv(hsv: np.ndarray, colour: str) -> np.ndarray:
-    if colour not in _HUES:
-        raise ValueError(f"unknown marker colour {colour!r}; known: {sorted(_HUES)}")
     hue = hsv[..., 0].astype(np.int16)
-    distance = np.abs(hue - _HUES[colour])
+    distance = np.abs(hue - marker(colour).hue)
     distance = np.minimum(distance, 180 - distance)
     return (
         (distance <= HUE_TOLERANCE) & (hsv[..., 1] >= MIN_SATURATION) & (hsv[..., 2] >= MIN_VALUE)
@@ -53,7 +51,7 @@ def _mask_from_hsv(hsv: np.ndarray, colour: str) -> np.ndarray:
 
 def detect_markers(
     image_rgb: np.ndarray,
-    colours: tuple[str, ...] = MARKER_COLOUR_ORDER,
+    colours: tuple[str, ...] = MARKER_COLOURS,
     min_area: int = 4,
 ) -> Detection:
     """Find one marker of each colour in ``colours``: the largest connected blob of that
@@ -100,7 +98,7 @@ def _detect(
 def track_markers(
     image_rgb: np.ndarray,
     previous: np.ndarray,
-    colours: tuple[str, ...] = MARKER_COLOUR_ORDER,
+    colours: tuple[str, ...] = MARKER_COLOURS,
     margin_px: int = TRACK_MARGIN_PX,
     min_area: int = 4,
 ) -> Detection:

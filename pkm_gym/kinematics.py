@@ -1,4 +1,4 @@
-"""Denavit-Hartenberg kinematics of the PUMA 560 and the Kawasaki Js-10 (pure numpy).
+"""Denavit-Hartenberg kinematics of a serial arm of revolute joints (pure numpy).
 
 Conventions follow the report (Cucka and Ohya 1994, section 2.1.1): standard DH, the
 link transform ``A_{i-1,i}`` of that section, the joint variable ``q_i = beta_i`` for the
@@ -33,15 +33,16 @@ class DHLink:
 class Robot:
     """A serial arm: its DH table, where frame 0 sits in the world, and provenance."""
 
-    name: str
-    title: str
+    name: str  # env kwarg and file name, e.g. "puma560"
+    title: str  # for people, e.g. "Unimation PUMA 560"
+    title_id: str  # in env ids, e.g. "Puma560"
     links: tuple[DHLink, ...]
     base_in_world: np.ndarray  # 4x4 homogeneous pose of DH frame 0 in the world frame
     source: str
 
     @property
     def n_joints(self) -> int:
-        """Number of joints (6 for both arms)."""
+        """Number of joints."""
         return len(self.links)
 
     @property
@@ -55,80 +56,11 @@ class Robot:
         return np.array([link.q_max for link in self.links])
 
 
-def _translation(z: float) -> np.ndarray:
+def z_offset(z: float) -> np.ndarray:
+    """A 4x4 pose: the identity raised by ``z`` m along the world z axis."""
     pose = np.eye(4)
     pose[2, 3] = z
     return pose
-
-
-PUMA560 = Robot(
-    name="puma560",
-    title="Unimation PUMA 560",
-    links=(
-        # a, alpha, d: Fu, Gonzalez and Lee, "Robotics: Control, Sensing, Vision, and
-        # Intelligence" (1987), PUMA 560 table, as the report's Table 2.1 lists it.
-        # Joint ranges: the same book's PUMA 560 joint ranges (J1..J6).
-        DHLink(a=0.0 * MM, alpha=-90 * DEG, d=0.0 * MM, q_min=-160 * DEG, q_max=160 * DEG),
-        DHLink(a=431.8 * MM, alpha=0 * DEG, d=149.09 * MM, q_min=-225 * DEG, q_max=45 * DEG),
-        DHLink(a=-20.32 * MM, alpha=90 * DEG, d=0.0 * MM, q_min=-45 * DEG, q_max=225 * DEG),
-        DHLink(a=0.0 * MM, alpha=-90 * DEG, d=433.07 * MM, q_min=-110 * DEG, q_max=170 * DEG),
-        DHLink(a=0.0 * MM, alpha=90 * DEG, d=0.0 * MM, q_min=-100 * DEG, q_max=100 * DEG),
-        DHLink(a=0.0 * MM, alpha=0 * DEG, d=56.25 * MM, q_min=-266 * DEG, q_max=266 * DEG),
-    ),
-    # Shoulder (frame 0) height above the floor, 0.6718 m: the pedestal of Corke's
-    # Puma560 model (Robotics Toolbox for Python, models/DH/Puma560.py).
-    base_in_world=_translation(0.6718),
-    source=(
-        "DH table and joint ranges: Fu, Gonzalez and Lee (1987), as used by the report "
-        "(Table 2.1). Shoulder height: Corke's Puma560 (Robotics Toolbox)."
-    ),
-)
-
-JS10 = Robot(
-    name="js10",
-    title="Kawasaki Js-10",
-    links=(
-        # APPROXIMATE. Kawasaki publishes no DH table for the Js-10. a, alpha, d come from
-        # the one table found, a university course's (EECS 489, Case Western Reserve
-        # University, 2012). Its a1 = 100 mm and a2 = 650 mm match Kawasaki's later
-        # 10 kg arms (RS010, FS10E).
-        # Joint ranges: Kawasaki RS010 ranges (J1 +-160, J2 -105..140, J3 -155..120,
-        # J4 +-270, J5 +-145, J6 +-360 deg), adapted to this table's zero pose:
-        # - J2: Kawasaki's zero is the upper arm upright, here q2 = -90 deg, so
-        #   q2 = J2 - 90 deg gives -195..50 deg.
-        # - J3: this table's elbow has no lateral offset (the RS010's side-mounted
-        #   forearm, which lets it fold past the upper arm, is not modelled), so the
-        #   RS010's 275 deg span is centred on the stretched pose q3 = 90 deg, as the
-        #   FGL PUMA range (-45..225) is: -47.5..227.5 deg.
-        # - J1, J4, J5, J6: as the RS010 (zero is the straight wrist in both).
-        DHLink(a=100.0 * MM, alpha=-90 * DEG, d=0.0 * MM, q_min=-160 * DEG, q_max=160 * DEG),
-        DHLink(a=650.0 * MM, alpha=0 * DEG, d=0.0 * MM, q_min=-195 * DEG, q_max=50 * DEG),
-        DHLink(a=0.0 * MM, alpha=90 * DEG, d=0.0 * MM, q_min=-47.5 * DEG, q_max=227.5 * DEG),
-        DHLink(a=0.0 * MM, alpha=-90 * DEG, d=600.0 * MM, q_min=-270 * DEG, q_max=270 * DEG),
-        DHLink(a=0.0 * MM, alpha=90 * DEG, d=0.0 * MM, q_min=-145 * DEG, q_max=145 * DEG),
-        DHLink(a=0.0 * MM, alpha=0 * DEG, d=125.0 * MM, q_min=-360 * DEG, q_max=360 * DEG),
-    ),
-    # Shoulder height 0.43 m: a modelling choice (no published figure for the Js-10),
-    # high enough that the arm clears the floor over most of the J2 range.
-    base_in_world=_translation(0.43),
-    source=(
-        "APPROXIMATE: DH table from a course (EECS 489, Case Western, 2012), joint ranges "
-        "adapted from the Kawasaki RS010; shoulder height chosen. No manufacturer table "
-        "for the Js-10 is published."
-    ),
-)
-
-ROBOTS: dict[str, Robot] = {robot.name: robot for robot in (PUMA560, JS10)}
-
-
-def get_robot(name: str) -> Robot:
-    """The robot called ``name``; ValueError naming the known ones otherwise."""
-    try:
-        return ROBOTS[name]
-    except (KeyError, TypeError):
-        raise ValueError(
-            f"unknown robot {name!r}; known robots: {', '.join(sorted(ROBOTS))}"
-        ) from None
 
 
 def dh_transform(a: float, alpha: float, d: float, beta: float) -> np.ndarray:

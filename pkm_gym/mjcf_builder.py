@@ -15,17 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pkm_gym.kinematics import ROBOTS, Robot, dh_transform
-
-# Marker and landmark colours: only 0/1 channels, so that lighting on top of the
-# emissive colour scales it and clips it without moving its hue.
-MARKER_COLOURS: dict[str, tuple[float, float, float]] = {
-    "red": (1.0, 0.0, 0.0),
-    "green": (0.0, 1.0, 0.0),
-    "blue": (0.0, 0.0, 1.0),
-    "yellow": (1.0, 1.0, 0.0),
-}
-MARKER_COLOUR_ORDER = ("red", "green", "blue", "yellow")
+from pkm_gym.kinematics import Robot, dh_transform
+from pkm_gym.registry import MARKER_COLOURS, MARKERS
+from pkm_gym.robots import ROBOTS
 
 # Hand markers in frame 6 (m): 0-2 an equilateral triangle in the plane z6 = 0.02 (the
 # report's three coplanar points), 3 raised 8 cm above it so the four are not coplanar.
@@ -288,7 +280,7 @@ def _hand_geoms() -> list[str]:
         )
         lines.append(
             f'<site name="marker{i}" pos="{_vec(pos)}" size="{_num(MARKER_RADIUS)}" '
-            f'material="mark_{MARKER_COLOUR_ORDER[i]}" group="{GROUP_MARKERS}"/>'
+            f'material="mark_{MARKER_COLOURS[i]}" group="{GROUP_MARKERS}"/>'
         )
     lines.append(
         f'<camera name="wrist_cam" pos="{_vec(WRIST_CAMERA_POS)}" xyaxes="1 0 0 0 -1 0" '
@@ -303,9 +295,10 @@ def _frame_site(index: int) -> str:
 
 def _materials() -> list[str]:
     lines = []
-    for name, rgb in MARKER_COLOURS.items():
+    for marker in MARKERS:
         lines.append(
-            f'<material name="mark_{name}" rgba="{_vec(rgb)} 1" emission="1" specular="0" '
+            f'<material name="mark_{marker.colour}" rgba="{_vec(marker.mjcf_rgb)} 1" '
+            'emission="1" specular="0" '
             'shininess="0"/>'
         )
     return lines
@@ -403,7 +396,7 @@ def build_mjcf(robot: Robot) -> str:
             )
         emit(
             f'      <site name="landmark{i}" pos="{_vec(lifted)}" '
-            f'size="{_num(LANDMARK_RADIUS)}" material="mark_{MARKER_COLOUR_ORDER[i]}" '
+            f'size="{_num(LANDMARK_RADIUS)}" material="mark_{MARKER_COLOURS[i]}" '
             f'group="{GROUP_LANDMARKS}"/>'
         )
     emit("    </body>")

@@ -12,14 +12,15 @@ import numpy as np
 from pkm_gym.assets import load_model
 from pkm_gym.camera import PinholeCamera
 from pkm_gym.features import detect_markers, project_sites
-from pkm_gym.kinematics import check_q, get_robot
+from pkm_gym.kinematics import check_q
 from pkm_gym.mjcf_builder import (
     GROUP_FAR_LANDMARK,
     GROUP_LANDMARKS,
     GROUP_MARKERS,
-    MARKER_COLOUR_ORDER,
 )
+from pkm_gym.registry import MARKER_COLOURS
 from pkm_gym.rendering import open_renderer, render_frame, set_render_quality
+from pkm_gym.robots import get_robot
 from pkm_gym.tasks import sample_viewed_configuration
 
 # Display poses (deg) for the fixed camera: arm raised, wrist bent toward the camera.
@@ -99,7 +100,7 @@ def render_model_view(
 
     canvas = np.ascontiguousarray(picture[..., ::-1])
     errors = np.linalg.norm(detection.centroids - projected, axis=1)
-    for i, colour in enumerate(MARKER_COLOUR_ORDER):
+    for i, colour in enumerate(MARKER_COLOURS):
         bgr = _DRAW_BGR[colour]
         if visible[i]:
             centre = tuple(int(round(v * 16)) for v in projected[i] - 0.5)

@@ -6,6 +6,8 @@ import cv2
 import mujoco
 import numpy as np
 
+from pkm_gym.registry import MARKERS
+
 GHOST_RGBA = (0.55, 0.55, 0.55, 0.35)
 
 
@@ -30,7 +32,7 @@ def draw_features(frame: np.ndarray, current_px: np.ndarray, goal_px: np.ndarray
     """A copy of ``frame`` (RGB uint8) with current features as circles, goal features as
     crosses, a line from each to its goal, and the RMS error in px."""
     canvas = np.ascontiguousarray(frame).copy()
-    colours = [(255, 60, 60), (60, 220, 60), (80, 120, 255), (255, 230, 0)]
+    colours = [marker.draw_rgb for marker in MARKERS]
     for i, (now, goal) in enumerate(zip(current_px, goal_px, strict=True)):
         colour = colours[i % len(colours)]
         a = tuple(int(round(v)) for v in now - 0.5)

@@ -7,7 +7,8 @@ import pytest
 
 import pkm_gym  # noqa: F401  (first: sets the headless GL default before mujoco loads)
 from pkm_gym.assets import load_model
-from pkm_gym.kinematics import ROBOTS, Robot
+from pkm_gym.kinematics import Robot
+from pkm_gym.robots import ROBOTS
 
 ROBOT_NAMES = sorted(ROBOTS)
 

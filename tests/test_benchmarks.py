@@ -8,11 +8,11 @@ import json
 import cv2
 import pytest
 from conftest import decode_video
+from pkm_gym.benchmarks.episode import parse_controller, split_controller_list
+from pkm_gym.benchmarks.harness import run_benchmark
+from pkm_gym.benchmarks.suites import SUITES, Suite, ad_hoc_suite, parse_seeds
+from pkm_gym.benchmarks.video_episode import record_video
 
-from benchmarks.episode import parse_controller, split_controller_list
-from benchmarks.harness import run_benchmark
-from benchmarks.suites import SUITES, Suite, ad_hoc_suite, parse_seeds
-from benchmarks.video_episode import record_video
 from pkm_gym.cli import main
 
 EPISODE_KEYS = {

@@ -8,24 +8,24 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter
-
-import controllers
-from controllers.base import fit_to_step
-from controllers.broyden import broyden_update
-from controllers.exploration import Exploration
-from controllers.joint_limits import step_within_limits
-from controllers.kalman import (
+from pkm_gym.controllers.base import fit_to_step
+from pkm_gym.controllers.broyden import broyden_update
+from pkm_gym.controllers.exploration import Exploration
+from pkm_gym.controllers.joint_limits import step_within_limits
+from pkm_gym.controllers.kalman import (
     DecoupledFeatureJacobianFilter,
     FeatureJacobianFilter,
     transition_matrix,
 )
-from controllers.step_laws import (
+from pkm_gym.controllers.step_laws import (
     centring_operator,
     gauss_newton_step,
     gradient_step,
     parallelness,
     split_step,
 )
+
+from pkm_gym import controllers
 
 PUMA_E2H = "pkm_gym/Puma560EyeToHand-v0"
 ENV_IDS = [

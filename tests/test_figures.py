@@ -9,10 +9,9 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
-
-from benchmarks.figures import FigureCheck, make_figures
-from benchmarks.figures_conics import fit_conic, line_width_px
-from benchmarks.figures_sequences import crop_box
+from pkm_gym.benchmarks.figures import FigureCheck, make_figures
+from pkm_gym.benchmarks.figures_conics import fit_conic, line_width_px
+from pkm_gym.benchmarks.figures_sequences import crop_box
 
 
 @pytest.fixture(scope="module")

@@ -7,13 +7,12 @@ import pytest
 from conftest import random_configurations
 
 from pkm_gym.kinematics import (
-    PUMA560,
     dh_transform,
     forward_kinematics,
     geometric_jacobian,
-    get_robot,
     point_jacobian,
 )
+from pkm_gym.robots import PUMA560, get_robot
 
 
 def test_puma_zero_pose_matches_hand_computation() -> None:

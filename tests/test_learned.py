@@ -13,9 +13,10 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-import controllers  # noqa: E402
-from controllers.learned import SB3Policy  # noqa: E402
-from controllers.training import CURVE_COLUMNS, hyperparameters, train  # noqa: E402
+from pkm_gym.controllers.learned import SB3Policy  # noqa: E402
+from pkm_gym.controllers.training import CURVE_COLUMNS, hyperparameters, train  # noqa: E402
+
+from pkm_gym import controllers  # noqa: E402
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 # Short episodes, so a few hundred steps finish several.

@@ -7,8 +7,9 @@ import numpy as np
 from conftest import random_configurations
 
 from pkm_gym.assets import mjcf_dir
-from pkm_gym.kinematics import ROBOTS, forward_kinematics
+from pkm_gym.kinematics import forward_kinematics
 from pkm_gym.mjcf_builder import build_mjcf
+from pkm_gym.robots import ROBOTS
 
 SITES = (
     [f"frame{i}" for i in range(7)]

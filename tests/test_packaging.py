@@ -32,11 +32,14 @@ def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
     for robot in ("puma560", "js10"):
         assert f"pkm_gym/_assets/mjcf/{robot}.xml" in names
-    for package in ("pkm_gym", "controllers", "benchmarks"):
-        assert f"{package}/__init__.py" in names
-    assert "controllers/rl_hyperparams.toml" in names
+    top_level = {name.split("/")[0] for name in names if not name.startswith("pkm_gym-")}
+    assert top_level == {"pkm_gym"}, f"the wheel installs more than pkm_gym: {top_level}"
+    for package in ("controllers", "benchmarks", "envs"):
+        assert f"pkm_gym/{package}/__init__.py" in names
+    assert "pkm_gym/controllers/rl_hyperparams.toml" in names
+    assert "pkm_gym/py.typed" in names
     for model in ("3j_sac", "3j_ppo", "6j_sac"):
-        assert f"controllers/models/puma560_eye_to_hand_{model}/model.zip" in names
+        assert f"pkm_gym/controllers/models/puma560_eye_to_hand_{model}/model.zip" in names
 
     target = tmp_path / "site"
     subprocess.run(
@@ -58,7 +61,9 @@ def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
     )
     probe = (
         "import sys; sys.path.insert(0, sys.argv[1]); import pkm_gym.assets as a; "
-        "m = a.load_model('js10'); print(a.mjcf_dir()); print(m.nq)"
+        "from pkm_gym.controllers.shipped_models import shipped_models; "
+        "m = a.load_model('js10'); print(a.mjcf_dir()); print(m.nq); "
+        "print(len(shipped_models()))"
     )
     result = subprocess.run(
         [sys.executable, "-c", probe, str(target)],
@@ -68,6 +73,7 @@ def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
         text=True,
         timeout=120,
     )
-    folder, nq = result.stdout.split()
+    folder, nq, n_models = result.stdout.split()
     assert Path(folder) == target / "pkm_gym" / "_assets" / "mjcf"
     assert nq == "6"
+    assert n_models == "3"

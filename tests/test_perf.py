@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import json
 
-from benchmarks.perf import TARGETS, cases
+from pkm_gym.benchmarks.perf import TARGETS, cases
+
 from pkm_gym.cli import main
 
 

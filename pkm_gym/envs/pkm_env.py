@@ -19,14 +19,15 @@ from gymnasium.utils import EzPickle
 from pkm_gym.assets import load_model
 from pkm_gym.camera import MUJOCO_TO_OPTICAL_AXES, PinholeCamera, focal_from_fovy
 from pkm_gym.features import detect_markers, track_markers
-from pkm_gym.kinematics import forward_kinematics, geometric_jacobian, get_robot, point_jacobian
+from pkm_gym.kinematics import forward_kinematics, geometric_jacobian, point_jacobian
 from pkm_gym.mjcf_builder import (
     GROUP_FAR_LANDMARK,
     GROUP_LANDMARKS,
     GROUP_MARKERS,
-    MARKER_COLOUR_ORDER,
 )
+from pkm_gym.registry import MARKER_COLOURS
 from pkm_gym.rendering import open_renderer, render_frame, scene_option, set_render_quality
+from pkm_gym.robots import get_robot
 from pkm_gym.tasks import sample_viewed_configuration
 
 # Held joint values (rad) of the report's 2-DOF arm, Table 2.1: J3 = pi/2, J4..J6 = 0.
@@ -293,7 +294,7 @@ class PKMEnv(gym.Env, EzPickle):
         if depths.min() <= 0:
             return np.nan_to_num(pixels.ravel()), depths > 0, "behind_camera"
         if self.feature_source == "image":
-            colours = MARKER_COLOUR_ORDER[: self.n_points]
+            colours = MARKER_COLOURS[: self.n_points]
             frame = self._feature_frame(data)
             if data is self.data and self._tracking:
                 previous = self.features_px.reshape(-1, 2)
