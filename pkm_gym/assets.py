@@ -1,4 +1,6 @@
-"""Where the MJCF models live, in an installed wheel or in a source checkout."""
+"""The MuJoCo models: the committed MJCF of a shipped robot (in an installed wheel or a
+source checkout), or a registered robot's scene compiled in memory from its DH table
+and style."""
 
 from __future__ import annotations
 
@@ -7,7 +9,8 @@ from pathlib import Path
 
 import mujoco
 
-from pkm_gym.robots import get_robot
+from pkm_gym.mjcf_builder import compile_model
+from pkm_gym.robots import get_robot, get_style
 
 # The wheel carries assets/mjcf as pkm_gym/_assets/mjcf (see pyproject.toml); a source
 # checkout (editable install) has them beside the package.
@@ -27,11 +30,16 @@ def mjcf_dir() -> Path:
 
 
 def model_path(robot_name: str) -> Path:
-    """Path of the MJCF scene of ``robot_name`` (ValueError for an unknown robot)."""
+    """Path of the committed MJCF scene of ``robot_name`` (ValueError for an unknown
+    robot); the file exists for the shipped robots only."""
     robot = get_robot(robot_name)
     return mjcf_dir() / f"{robot.name}.xml"
 
 
 def load_model(robot_name: str) -> mujoco.MjModel:
-    """The compiled MuJoCo model of ``robot_name``."""
-    return mujoco.MjModel.from_xml_path(str(model_path(robot_name)))
+    """The compiled MuJoCo model of ``robot_name``: from its committed MJCF where there
+    is one, else built in memory (``pkm_gym.mjcf_builder.compile_model``)."""
+    path = model_path(robot_name)
+    if path.is_file():
+        return mujoco.MjModel.from_xml_path(str(path))
+    return compile_model(get_robot(robot_name), get_style(robot_name))

@@ -8,8 +8,8 @@ from conftest import random_configurations
 
 from pkm_gym.assets import mjcf_dir
 from pkm_gym.kinematics import forward_kinematics
-from pkm_gym.mjcf_builder import build_mjcf
-from pkm_gym.robots import ROBOTS
+from pkm_gym.mjcf_builder import build_mjcf, compile_model
+from pkm_gym.robots import ROBOTS, STYLES
 
 SITES = (
     [f"frame{i}" for i in range(7)]
@@ -23,8 +23,39 @@ SITES = (
 def test_committed_models_equal_the_generated_ones() -> None:
     for name, robot in ROBOTS.items():
         committed = (mjcf_dir() / f"{name}.xml").read_text()
-        assert committed == build_mjcf(robot), (
+        assert committed == build_mjcf(robot, STYLES[name]), (
             f"{name}.xml differs from the DH table; run python -m pkm_gym.mjcf_builder"
+        )
+
+
+def test_model_built_in_memory_equals_the_committed_one(robot, model_and_data) -> None:
+    committed, _ = model_and_data
+    built = compile_model(robot, STYLES[robot.name])
+    for field in (
+        "body_pos",
+        "body_quat",
+        "body_ipos",
+        "body_iquat",
+        "body_mass",
+        "body_inertia",
+        "jnt_pos",
+        "jnt_axis",
+        "jnt_range",
+        "geom_pos",
+        "geom_quat",
+        "geom_size",
+        "site_pos",
+        "site_size",
+        "cam_pos",
+        "cam_quat",
+        "cam_fovy",
+        "actuator_gainprm",
+        "actuator_biasprm",
+        "dof_armature",
+        "dof_damping",
+    ):
+        np.testing.assert_allclose(
+            getattr(built, field), getattr(committed, field), rtol=0, atol=1e-12, err_msg=field
         )
 
 

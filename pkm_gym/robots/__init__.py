@@ -1,18 +1,21 @@
 """The arms pkm-gym knows, one module per arm (DH table with sources, ranges, style).
 
 Adding an arm: write ``pkm_gym/robots/<name>.py`` and list it here, or, from your own
-code, call ``register_robot`` (see ``docs/adding-a-robot.md``).
+code, call ``pkm_gym.register_robot`` (see ``docs/adding-a-robot.md``).
 """
 
 from __future__ import annotations
 
 from pkm_gym.kinematics import Robot
-from pkm_gym.robots.js10 import JS10
-from pkm_gym.robots.puma560 import PUMA560
+from pkm_gym.robots.js10 import JS10, JS10_STYLE
+from pkm_gym.robots.puma560 import PUMA560, PUMA560_STYLE
+from pkm_gym.robots.style import ArmStyle
 
-__all__ = ["JS10", "PUMA560", "ROBOTS", "get_robot", "register_robot"]
+__all__ = ["JS10", "PUMA560", "ROBOTS", "STYLES", "get_robot", "get_style", "register_robot"]
 
-ROBOTS: dict[str, Robot] = {robot.name: robot for robot in (PUMA560, JS10)}
+ROBOTS: dict[str, Robot] = {}
+#: The model style of each robot in ``ROBOTS``, by robot name.
+STYLES: dict[str, ArmStyle] = {}
 
 
 def get_robot(name: str) -> Robot:
@@ -25,9 +28,28 @@ def get_robot(name: str) -> Robot:
         ) from None
 
 
-def register_robot(robot: Robot) -> None:
-    """Make ``robot`` known by its name (ValueError if another robot has that name)."""
+def get_style(name: str) -> ArmStyle:
+    """The model style of the robot called ``name`` (ValueError for an unknown robot)."""
+    return STYLES[get_robot(name).name]
+
+
+def register_robot(robot: Robot, style: ArmStyle) -> None:
+    """Make ``robot`` known by its name, modelled with ``style``. ValueError if another
+    robot has that name or a per-joint field of ``style`` has not one entry per joint.
+    (``pkm_gym.register_robot`` also registers its Gymnasium env ids.)"""
     existing = ROBOTS.get(robot.name)
-    if existing is not None and existing is not robot:
+    if existing is not None and (existing is not robot or STYLES[robot.name] is not style):
         raise ValueError(f"a different robot is already registered as {robot.name!r}")
+    wrong = {
+        field: length
+        for field, length in style.per_joint_lengths().items()
+        if length != robot.n_joints
+    }
+    if wrong:
+        raise ValueError(f"{robot.name} has {robot.n_joints} joints; style entries: {wrong}")
     ROBOTS[robot.name] = robot
+    STYLES[robot.name] = style
+
+
+for _robot, _style in ((PUMA560, PUMA560_STYLE), (JS10, JS10_STYLE)):
+    register_robot(_robot, _style)

@@ -1,8 +1,11 @@
-"""The Kawasaki Js-10 (approximate: no manufacturer DH table is published)."""
+"""The Kawasaki Js-10 (approximate: no manufacturer DH table is published): DH table,
+joint ranges, base height and model style, with sources."""
 
 from __future__ import annotations
 
 from pkm_gym.kinematics import DEG, MM, DHLink, Robot, z_offset
+from pkm_gym.robots.puma560 import PUMA_ARMATURE
+from pkm_gym.robots.style import ArmStyle, LinkLook
 
 JS10 = Robot(
     name="js10",
@@ -36,5 +39,36 @@ JS10 = Robot(
         "APPROXIMATE: DH table from a course (EECS 489, Case Western, 2012), joint ranges "
         "adapted from the Kawasaki RS010; shoulder height chosen. No manufacturer table "
         "for the Js-10 is published."
+    ),
+)
+
+JS10_STYLE = ArmStyle(
+    arm_rgba=(0.9, 0.88, 0.82, 1.0),
+    accent_rgba=(0.22, 0.22, 0.24, 1.0),
+    pedestal_radius=0.19,
+    pedestal_top=0.26,
+    links=(
+        LinkLook(0.17, -0.26, 0.06, 0.08),  # turret J1 and its 100 mm offset
+        LinkLook(0.11, -0.13, 0.13, 0.08),  # shoulder J2 and the upper arm
+        LinkLook(0.085, -0.11, 0.11, 0.0),  # elbow J3
+        LinkLook(0.065, 0.0, 0.16, 0.048),  # forearm (rolls with J4)
+        LinkLook(0.045, -0.05, 0.05, 0.0),  # wrist J5
+        LinkLook(0.035, 0.0, 0.02, 0.03),  # flange J6
+    ),
+    # No published masses: MuJoCo derives them from the visual shapes at the density
+    # of water.
+    inertials=None,
+    armature=PUMA_ARMATURE,  # borrowed from the PUMA 560 (no published Js-10 figure)
+    # Gains, looks, camera and board placement: modelling choices (gains for stable
+    # position control at the 2 ms step; camera and board so the hand and the board
+    # are in view over the sampled tasks).
+    kp=(2500.0, 5000.0, 1500.0, 150.0, 150.0, 150.0),
+    damping=(200.0, 400.0, 100.0, 12.0, 12.0, 12.0),
+    fixed_camera_eye=(2.5, -2.3, 2.1),
+    fixed_camera_target=(0.3, 0.1, 0.6),
+    board_centre=(0.8, 0.2, 0.0),
+    notes=(
+        "APPROXIMATE: no published masses; MuJoCo derives them from the visual "
+        "shapes at the density of water. Armature borrowed from the PUMA 560."
     ),
 )
