@@ -63,38 +63,44 @@ def z_offset(z: float) -> np.ndarray:
     return pose
 
 
-def dh_transform(a: float, alpha: float, d: float, beta: float) -> np.ndarray:
-    """The report's link matrix ``A_{i-1,i}`` (section 2.1.1): pose of frame i in frame i-1."""
+def dh_transform(a: float, alpha: float, d: float, beta: float | np.ndarray) -> np.ndarray:
+    """The report's link matrix ``A_{i-1,i}`` (section 2.1.1): pose of frame i in frame
+    i-1, (4, 4), or (..., 4, 4) for an array of joint angles ``beta``."""
     cb, sb = np.cos(beta), np.sin(beta)
     ca, sa = np.cos(alpha), np.sin(alpha)
-    return np.array(
-        [
-            [cb, -ca * sb, sa * sb, a * cb],
-            [sb, ca * cb, -sa * cb, a * sb],
-            [0.0, sa, ca, d],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
+    link = np.zeros((*np.shape(beta), 4, 4))
+    link[..., 0, :] = np.stack(np.broadcast_arrays(cb, -ca * sb, sa * sb, a * cb), axis=-1)
+    link[..., 1, :] = np.stack(np.broadcast_arrays(sb, ca * cb, -sa * cb, a * sb), axis=-1)
+    link[..., 2, 1:3] = sa, ca
+    link[..., 2, 3] = d
+    link[..., 3, 3] = 1.0
+    return link
 
 
 def check_q(robot: Robot, q: np.ndarray | list[float]) -> np.ndarray:
-    """``q`` as a float array of length ``robot.n_joints``; ValueError on a wrong length
-    or a non-finite entry."""
+    """``q`` as a float array of shape (n,), or (N, n) for a batch of arms, n =
+    ``robot.n_joints``; ValueError on a wrong shape or a non-finite entry."""
     q = np.asarray(q, dtype=float)
-    if q.shape != (robot.n_joints,):
-        raise ValueError(f"{robot.name} needs q of shape ({robot.n_joints},), got shape {q.shape}")
+    if q.ndim not in (1, 2) or q.shape[-1] != robot.n_joints:
+        raise ValueError(
+            f"{robot.name} needs q of shape ({robot.n_joints},) or (N, {robot.n_joints}), "
+            f"got shape {q.shape}"
+        )
     if not np.all(np.isfinite(q)):
         raise ValueError(f"q must be finite, got {q.tolist()}")
     return q
 
 
 def forward_kinematics(robot: Robot, q: np.ndarray | list[float]) -> np.ndarray:
-    """Poses of DH frames 0..n in frame 0: array (n+1, 4, 4); entry i is ``A_{0,i}(q)``."""
+    """Poses of DH frames 0..n in frame 0: array (n+1, 4, 4), entry i is ``A_{0,i}(q)``;
+    for a batch q (N, n), an array (N, n+1, 4, 4)."""
     q = check_q(robot, q)
-    frames = np.empty((robot.n_joints + 1, 4, 4))
-    frames[0] = np.eye(4)
-    for i, (link, qi) in enumerate(zip(robot.links, q, strict=True)):
-        frames[i + 1] = frames[i] @ dh_transform(link.a, link.alpha, link.d, qi)
+    frames = np.empty((*q.shape[:-1], robot.n_joints + 1, 4, 4))
+    frames[..., 0, :, :] = np.eye(4)
+    for i, link in enumerate(robot.links):
+        frames[..., i + 1, :, :] = frames[..., i, :, :] @ dh_transform(
+            link.a, link.alpha, link.d, q[..., i]
+        )
     return frames
 
 

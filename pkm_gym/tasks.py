@@ -1,13 +1,135 @@
-"""Seeded sampling of arm configurations that keep chosen points in a camera's view."""
+"""Tasks as named data, and their seeded sampling.
+
+A ``TaskSpec`` says which joints move, where the others are held, the ranges the
+controlled ones are drawn from, and what a viewable configuration must satisfy. The
+named variants (the report's 2-DOF arm of Table 2.1, its far landmark, the wrist-bent
+3-joint eye-in-hand pose) are chosen by ``task_spec`` from the env's options, which
+refuses combinations that could never produce a task. Sampling draws configurations
+uniformly within the ranges until every tracked point is in view.
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from pkm_gym.camera import PinholeCamera
-from pkm_gym.features import site_positions
 from pkm_gym.kinematics import Robot
+from pkm_gym.registry import EYE_IN_HAND, View
+from pkm_gym.sensor import Sensor
+
+# Task sampling: draws for a start near a sampled goal before that goal is replaced, and
+# how many goals are tried; draws for a goal.
+INIT_TRIES = 2_000
+GOAL_DRAWS = 10
+GOAL_TRIES = 20_000
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One task family. Joint values in rad (all of the arm's joints); ``q_low`` and
+    ``q_high`` bound the draws of the controlled joints ``active``; the others stay at
+    ``held_q``. A configuration is viewable when every tracked point lies ``margin_px``
+    inside the image and ``min_depth`` m in front of the camera, the camera at least
+    ``min_camera_height`` m above the floor (no grazing views of the board), and, with
+    ``line_of_sight``, no geom hides a point."""
+
+    name: str
+    description: str
+    active: tuple[int, ...]
+    held_q: tuple[float, ...]
+    q_low: tuple[float, ...]
+    q_high: tuple[float, ...]
+    margin_px: float
+    min_camera_height: float
+    line_of_sight: bool
+    min_depth: float = 0.15
+
+    @property
+    def n_joints(self) -> int:
+        """Number of controlled joints."""
+        return len(self.active)
+
+    def bounds(self, centre: np.ndarray | None = None, radius: float | None = None):
+        """Draw bounds (low, high), rad, all joints: the controlled joints' ranges, cut to
+        ``centre +- radius`` per joint when both are given; held joints pinned."""
+        active = list(self.active)
+        low, high = np.array(self.held_q), np.array(self.held_q)
+        low[active], high[active] = np.array(self.q_low)[active], np.array(self.q_high)[active]
+        if centre is not None and radius is not None:
+            low[active] = np.maximum(low[active], centre[active] - radius)
+            high[active] = np.minimum(high[active], centre[active] + radius)
+        return low, high
+
+
+def task_spec(
+    robot: Robot, view: View, n_joints: int, n_points: int, landmarks: str, margin_px: float
+) -> TaskSpec:
+    """The named task family for these env options; ValueError for a combination that
+    could never produce a task, saying what would work."""
+    n = robot.n_joints
+    low, high = tuple(robot.q_min), tuple(robot.q_max)
+    base = TaskSpec(
+        name="standard",
+        description=f"the first {n_joints} joints of the arm move, the rest held at 0",
+        active=tuple(range(n_joints)),
+        held_q=(0.0,) * n,
+        q_low=low,
+        q_high=high,
+        margin_px=margin_px,
+        min_camera_height=0.2 if view == EYE_IN_HAND else -np.inf,
+        line_of_sight=True,
+    )
+    # The report's 2-DOF arm, Table 2.1: J3 = pi/2, J4..J6 = 0.
+    table_2_1_held = (0.0, 0.0, np.pi / 2, 0.0, 0.0, 0.0)
+    if landmarks == "far":
+        if view != EYE_IN_HAND or n_points != 1 or n_joints != 2:
+            raise ValueError(
+                'landmarks="far" is the single far landmark of the eye-in-hand example: '
+                "needs camera='eye_in_hand', n_joints=2 and n_markers=1"
+            )
+        # The report's example (section 2.2.3): J1 and J2 over a quarter revolution about
+        # the pose that points the stretched arm (and camera) along y0 at the landmark.
+        held = (np.pi / 2, 0.0, *table_2_1_held[2:])
+        return replace(
+            base,
+            name="far_landmark",
+            description="the report's far landmark seen from the wrist (section 2.2.3)",
+            held_q=held,
+            q_low=(held[0] - np.pi / 4, held[1] - np.pi / 4, *low[2:]),
+            q_high=(held[0] + np.pi / 4, held[1] + np.pi / 4, *high[2:]),
+        )
+    if n_points == 1 and n_joints != 2:
+        raise ValueError("n_markers=1 gives 2 features: use it with n_joints=2")
+    if view == EYE_IN_HAND and n_joints == 2:
+        raise ValueError(
+            "n_joints=2 with the wrist camera needs landmarks='far' and n_markers=1 "
+            "(the board landmarks leave the view of a 2-joint arm)"
+        )
+    if n_joints == 2:
+        # With one point it is the frame 6 origin, inside the wrist: no line-of-sight test.
+        return replace(
+            base,
+            name="two_dof",
+            description="the report's 2-DOF arm (Table 2.1), fixed camera",
+            held_q=table_2_1_held,
+            line_of_sight=n_points != 1,
+        )
+    if view == EYE_IN_HAND and n_joints == 3:
+        # Wrist bent by J5 = 90 deg so the camera looks down at the board over more arm
+        # poses: of uniform arm poses, 5.2 % (PUMA) and 3.2 % (Js-10) see all four
+        # landmarks, against 0.17 % and 0.07 % with J5 = 0 (3000 draws each).
+        held = list(base.held_q)
+        held[4] = np.pi / 2
+        return replace(
+            base,
+            name="wrist_bent",
+            description="3 arm joints move; the wrist is bent down by J5 = 90 deg",
+            held_q=tuple(held),
+        )
+    return base
 
 
 def unoccluded(
@@ -33,51 +155,161 @@ def unoccluded(
 
 
 def sample_viewed_configuration(
-    robot: Robot,
-    model: mujoco.MjModel,
+    sensor: Sensor,
     data: mujoco.MjData,
-    camera: str,
-    sites: list[str],
     rng: np.random.Generator,
-    image_size: tuple[int, int] = (640, 480),
+    bounds: tuple[np.ndarray, np.ndarray],
     margin_px: float = 20.0,
-    min_depth: float = 0.15,
-    hidden_groups: tuple[int, ...] = (),
-    clearance: float = 0.02,
     min_camera_height: float = 0.2,
-    bounds: tuple[np.ndarray, np.ndarray] | None = None,
     line_of_sight: bool = True,
     max_tries: int = 100_000,
+    min_depth: float = 0.15,
+    clearance: float = 0.02,
 ) -> np.ndarray:
-    """A joint configuration (rad), uniform within ``bounds`` (default: the joint limits;
-    equal bounds hold a joint), at which every named site projects at least
-    ``margin_px`` inside the ``camera`` image and at least ``min_depth`` m in front of
-    it, the camera at least ``min_camera_height`` m above the floor (no grazing views
-    of the floor board), with a clear line of sight (no geom outside ``hidden_groups``
-    nearer than ``clearance`` m short of the site; skipped when not ``line_of_sight``,
-    for points inside the arm such as the frame 6 origin). Leaves ``data`` at that
-    configuration (kinematics and cameras updated). RuntimeError after ``max_tries``
-    rejected draws."""
-    low, high = bounds if bounds is not None else (robot.q_min, robot.q_max)
-    width, height = image_size
-    cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    """A joint configuration (rad), uniform within ``bounds`` (equal bounds hold a
+    joint), at which ``sensor.in_view`` holds, the camera is at least
+    ``min_camera_height`` m above the floor and, with ``line_of_sight``, no geom outside
+    the sensor's hidden groups lies nearer than ``clearance`` m short of a point. Leaves
+    ``data`` at that configuration (kinematics and cameras updated). RuntimeError after
+    ``max_tries`` rejected draws."""
+    model = sensor.model
+    low, high = bounds
     for _ in range(max_tries):
         q = rng.uniform(low, high)
-        data.qpos[: robot.n_joints] = q
+        data.qpos[: len(q)] = q
         mujoco.mj_kinematics(model, data)
         mujoco.mj_camlight(model, data)
-        origin = data.cam_xpos[cam_id]
+        origin = data.cam_xpos[sensor.cam_id]
         if origin[2] < min_camera_height:
             continue
-        cam = PinholeCamera.from_mujoco(model, data, camera, width, height)
-        points = site_positions(model, data, sites)
-        pixels, depths = cam.project(points)
-        if not np.all(cam.in_image(pixels, depths, margin_px) & (depths >= min_depth)):
+        if not sensor.in_view(data, margin_px, min_depth):
             continue
-        if not line_of_sight or np.all(
-            unoccluded(model, data, origin, points, clearance, hidden_groups)
-        ):
+        points = data.site_xpos[sensor.site_ids]
+        hidden = sensor.points.hidden_groups
+        if not line_of_sight or np.all(unoccluded(model, data, origin, points, clearance, hidden)):
             return q
     raise RuntimeError(
-        f"no configuration of {robot.name} in {max_tries} draws keeps {sites} in view of {camera}"
+        f"no configuration of {sensor.robot.name} in {max_tries} draws keeps "
+        f"{list(sensor.points.sites)} in view of {sensor.camera_name}"
     )
+
+
+def sample_task(
+    spec: TaskSpec,
+    sensor: Sensor,
+    data: mujoco.MjData,
+    rng: np.random.Generator,
+    start_within_rad: float | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Seeded initial and goal configurations (rad, all joints): a viewable goal, then a
+    viewable start within ``start_within_rad`` per joint of it (anywhere when None). A
+    goal around which no start is found is drawn again, up to ``GOAL_DRAWS`` times."""
+    for _ in range(GOAL_DRAWS):
+        q_goal = sample_goal(spec, sensor, data, rng)
+        try:
+            bounds = spec.bounds(q_goal, start_within_rad)
+            return _draw(spec, sensor, data, rng, bounds, INIT_TRIES), q_goal
+        except RuntimeError:
+            continue
+    raise RuntimeError(
+        f"no start within start_within_rad={start_within_rad} rad of {GOAL_DRAWS} sampled "
+        "goals keeps every feature in view"
+    )
+
+
+def sample_goal(
+    spec: TaskSpec, sensor: Sensor, data: mujoco.MjData, rng: np.random.Generator
+) -> np.ndarray:
+    """A seeded viewable goal (rad, all joints) anywhere in the task's ranges."""
+    return _draw(spec, sensor, data, rng, spec.bounds(), GOAL_TRIES)
+
+
+def sample_start(
+    spec: TaskSpec,
+    sensor: Sensor,
+    data: mujoco.MjData,
+    rng: np.random.Generator,
+    q_goal: np.ndarray,
+    start_within_rad: float | None,
+) -> np.ndarray:
+    """A seeded viewable start (rad) within ``start_within_rad`` of a given goal."""
+    try:
+        return _draw(spec, sensor, data, rng, spec.bounds(q_goal, start_within_rad), INIT_TRIES)
+    except RuntimeError:
+        raise RuntimeError(
+            f"no start within start_within_rad={start_within_rad} rad of the given goal "
+            "keeps every feature in view"
+        ) from None
+
+
+def _draw(spec, sensor, data, rng, bounds, max_tries) -> np.ndarray:
+    return sample_viewed_configuration(
+        sensor,
+        data,
+        rng,
+        bounds,
+        spec.margin_px,
+        spec.min_camera_height,
+        spec.line_of_sight,
+        max_tries,
+        spec.min_depth,
+    )
+
+
+def given_configuration(
+    spec: TaskSpec, sensor: Sensor, scratch: mujoco.MjData, name: str, q: Any
+) -> np.ndarray:
+    """A given ``q_init``/``q_goal`` (the controlled joints, or all joints; rad) as all
+    joints, checked on the ``scratch`` data: real numbers, finite, the held joints where
+    the task holds them, within the limits, every feature in front of the camera and
+    inside the image. ValueError naming ``name`` otherwise."""
+    q = np.asarray(q)
+    if q.dtype.kind not in "fiu":
+        raise ValueError(f"{name} must be real numbers (rad), got dtype {q.dtype}")
+    q = q.astype(float)
+    held_q = np.array(spec.held_q)
+    active = list(spec.active)
+    if q.shape == (spec.n_joints,):
+        full = held_q.copy()
+        full[active] = q
+        q = full
+    if q.shape != held_q.shape or not np.all(np.isfinite(q)):
+        raise ValueError(f"{name} must be {spec.n_joints} (or {len(held_q)}) finite joint angles")
+    held = np.setdiff1d(np.arange(len(q)), active)
+    if not np.allclose(q[held], held_q[held], rtol=0.0, atol=1e-12):
+        raise ValueError(
+            f"{name}: joints {held.tolist()} are held at {held_q[held].tolist()} rad in this "
+            "task; give the controlled joints only"
+        )
+    if np.any(q < np.array(spec.q_low) - 1e-12) or np.any(q > np.array(spec.q_high) + 1e-12):
+        raise ValueError(f"{name} is outside the joint limits")
+    scratch.qpos[:] = q
+    mujoco.mj_kinematics(sensor.model, scratch)
+    mujoco.mj_camlight(sensor.model, scratch)
+    camera = sensor.camera_at(scratch)
+    pixels, depths = camera.project(scratch.site_xpos[sensor.site_ids])
+    if not np.all(camera.in_image(pixels, depths, 0.0)):
+        raise ValueError(f"{name}: some features are behind the camera or outside the image")
+    return q
+
+
+def draw_task(
+    spec: TaskSpec,
+    sensor: Sensor,
+    data: mujoco.MjData,
+    scratch: mujoco.MjData,
+    rng: np.random.Generator,
+    options: dict[str, Any],
+    start_within_rad: float | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Initial and goal configurations (rad, all joints): those given in ``options``
+    (``q_init``, ``q_goal``; checked by ``given_configuration``), the rest seeded."""
+    if "q_goal" in options:
+        q_goal = given_configuration(spec, sensor, scratch, "q_goal", options["q_goal"])
+    elif "q_init" in options:
+        q_goal = sample_goal(spec, sensor, data, rng)
+    else:
+        return sample_task(spec, sensor, data, rng, start_within_rad)
+    if "q_init" in options:
+        return given_configuration(spec, sensor, scratch, "q_init", options["q_init"]), q_goal
+    return sample_start(spec, sensor, data, rng, q_goal, start_within_rad), q_goal

@@ -1,0 +1,136 @@
+"""The env's options, validated in one place: types, finiteness, ranges, cross-checks.
+
+``EnvOptions.from_kwargs(**kwargs)`` refuses bad input with a ValueError (or TypeError
+for an unknown option) that names the option, the value and what is allowed; numeric
+strings and booleans are never taken as numbers, nor numbers as booleans. Renamed
+options keep working for one release with a DeprecationWarning.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, ConfigDict, Field, ValidationError
+from pydantic.dataclasses import dataclass
+
+# Old name -> new name. ``camera_jitter`` was one number meaning m for the position and
+# half of it in rad for the orientation.
+RENAMED = {"goal_radius": "start_within_rad"}
+MIN_IMAGE_SIZE = 32  # px, either side
+MIN_IMAGE_FEATURE_SIZE = (200, 150)  # px: smaller frames blur markers into each other
+
+
+def _one_of(*allowed: int):
+    def check(value: int) -> int:
+        if value not in allowed:
+            raise ValueError(f"must be one of {list(allowed)}")
+        return value
+
+    return AfterValidator(check)
+
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+@dataclass(frozen=True, config=ConfigDict(strict=True, allow_inf_nan=False))
+class EnvOptions:
+    """Every ``gym.make`` option of a pkm-gym env, with its unit (README, "Env options")."""
+
+    robot: str = "puma560"
+    camera: Literal["eye_to_hand", "eye_in_hand"] = "eye_to_hand"
+    n_joints: Annotated[int, _one_of(2, 3, 6)] = 6
+    features: Literal["model", "image"] = "model"
+    n_markers: Annotated[int, _one_of(1, 3, 4)] | None = None
+    landmarks: Literal["board", "far"] = "board"
+    control: Literal["kinematic", "position"] = "kinematic"
+    image_size: Annotated[tuple[int, int], Field(strict=False)] = (640, 480)
+    max_step: Annotated[float, Field(gt=0, le=3.15)] = 0.05  # rad per step, at most pi
+    success_px: Positive = 1.0
+    pixel_noise: NonNegative = 0.0  # px, standard deviation
+    camera_jitter_m: NonNegative = 0.0  # fixed camera position, standard deviation
+    camera_jitter_rad: NonNegative = 0.0  # fixed camera orientation, standard deviation
+    reward: Literal["dense", "sparse"] = "dense"
+    terminate_on_success: bool = True
+    margin_px: NonNegative = 30.0
+    start_within_rad: Positive | None = None  # per-joint half-width of the start box
+    image_obs: bool = False
+    render_mode: Literal["rgb_array"] | None = None
+    render_camera: Literal["task", "scene"] = "task"
+    render_overlay: bool = True
+    privileged_info: bool = False
+
+    def __post_init__(self) -> None:
+        width, height = self.image_size
+        if min(width, height) < MIN_IMAGE_SIZE:
+            _refuse("image_size", self.image_size, f"at least {MIN_IMAGE_SIZE} px a side")
+        if self.margin_px * 4 > min(width, height):
+            _refuse(
+                "margin_px",
+                self.margin_px,
+                f"at most a quarter of the smaller image side ({min(width, height) / 4:g} px "
+                f"for image_size={self.image_size})",
+            )
+        if self.features == "image" and (
+            width < MIN_IMAGE_FEATURE_SIZE[0] or height < MIN_IMAGE_FEATURE_SIZE[1]
+        ):
+            _refuse(
+                "image_size",
+                self.image_size,
+                f'at least {MIN_IMAGE_FEATURE_SIZE} with features="image"',
+            )
+        if self.points == 1 and self.camera == "eye_to_hand" and self.features == "image":
+            raise ValueError(
+                "n_markers=1: the single point (origin of frame 6) has no visible marker; "
+                'use features="model", or n_markers=3 or 4'
+            )
+
+    @property
+    def points(self) -> int:
+        """Tracked points k: ``n_markers``, by default 1 with the far landmark, else 4."""
+        if self.n_markers is not None:
+            return self.n_markers
+        return 1 if self.landmarks == "far" else 4
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> EnvOptions:
+        """Validated options from ``gym.make`` kwargs (renamed ones translated)."""
+        kwargs = _translate_renamed(kwargs)
+        known = set(cls.__dataclass_fields__)
+        unknown = sorted(set(kwargs) - known)
+        if unknown:
+            raise TypeError(f"unknown env option(s) {unknown}; valid: {', '.join(sorted(known))}")
+        try:
+            return cls(**kwargs)
+        except ValidationError as error:
+            first = error.errors()[0]
+            name = ".".join(str(part) for part in first["loc"]) or "options"
+            value = kwargs.get(str(first["loc"][0]), first.get("input")) if first["loc"] else None
+            raise ValueError(f"{name}={value!r} is not valid: {first['msg']}") from None
+
+
+def _refuse(name: str, value: Any, allowed: str) -> None:
+    raise ValueError(f"{name}={value!r} is not valid: must be {allowed}")
+
+
+def _translate_renamed(kwargs: dict[str, Any]) -> dict[str, Any]:
+    kwargs = dict(kwargs)
+    for old, new in RENAMED.items():
+        if old in kwargs:
+            warnings.warn(f"env option {old!r} is now {new!r}", DeprecationWarning, stacklevel=4)
+            if new in kwargs:
+                raise ValueError(f"give {new!r} only, not also its old name {old!r}")
+            kwargs[new] = kwargs.pop(old)
+    if "camera_jitter" in kwargs:
+        warnings.warn(
+            "env option 'camera_jitter' (m, and rad/2) is now camera_jitter_m and "
+            "camera_jitter_rad",
+            DeprecationWarning,
+            stacklevel=4,
+        )
+        jitter = kwargs.pop("camera_jitter")
+        kwargs.setdefault("camera_jitter_m", jitter)
+        if isinstance(jitter, float | int) and not isinstance(jitter, bool):
+            kwargs.setdefault("camera_jitter_rad", jitter / 2.0)
+    return kwargs

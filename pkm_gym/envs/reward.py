@@ -1,0 +1,38 @@
+"""The goal-conditioned reward: RMS point error between feature sets, dense or sparse."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class FeatureReward:
+    """Rewards from normalised features (pixels mapped to [-1, 1] by the image size).
+
+    Dense: minus the RMS point error in units of the image half-diagonal. Sparse: -1
+    while the RMS point error exceeds ``success_px``, else 0. Works on batches (the last
+    axis holds the 2k features)."""
+
+    def __init__(self, kind: str, image_size: tuple[int, int], n_points: int, success_px: float):
+        width, height = image_size
+        self.kind = kind
+        self.n_points = n_points
+        self.success_px = success_px
+        self.scale = np.tile([width / 2.0, height / 2.0], n_points)  # px per normalised unit
+        self._per_px = 1.0 / (np.hypot(width, height) / 2.0)
+
+    def rms_px(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
+        """RMS over the points of the pixel distance between normalised feature sets."""
+        diff = (np.asarray(achieved) - np.asarray(desired)) * self.scale
+        if diff.ndim == 1:
+            return np.sqrt(diff @ diff / self.n_points)
+        return np.sqrt((diff * diff).sum(axis=-1) / self.n_points)
+
+    def from_rms(self, rms_px: np.ndarray) -> np.ndarray:
+        """Reward (float32) for an RMS point error in px."""
+        if self.kind == "sparse":
+            return -(rms_px > self.success_px).astype(np.float32)
+        return -(rms_px * self._per_px).astype(np.float32)
+
+    def __call__(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
+        """Reward (float32) for normalised achieved and desired features."""
+        return self.from_rms(self.rms_px(achieved, desired))

@@ -1,0 +1,239 @@
+"""The report's perceptual map as one object: joint angles -> image features of a view.
+
+A ``Sensor`` knows the tracked points of a view (hand markers for eye-to-hand, scene
+landmarks for eye-in-hand), the pinhole camera that sees them, and how to turn either
+MuJoCo's poses (one arm, the env's step) or joint angles (a batch of arms, through the DH
+chain of ``pkm_gym.kinematics``) into pixels, depths and visibility; it adds pixel noise,
+detects and tracks the markers in rendered frames, and gives the exact feature Jacobian.
+Every projection of points in pkm-gym goes through here. Units: m, rad, px; pixels x
+right, y down, origin at the top-left pixel corner (``pkm_gym.camera``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from pkm_gym.camera import MUJOCO_TO_OPTICAL_AXES, PinholeCamera, focal_from_fovy
+from pkm_gym.features import Detection, detect_markers, track_markers
+from pkm_gym.kinematics import Robot, forward_kinematics, geometric_jacobian, point_jacobian
+from pkm_gym.mjcf_builder import GROUP_FAR_LANDMARK, GROUP_LANDMARKS, GROUP_MARKERS
+from pkm_gym.registry import EYE_TO_HAND, MARKER_COLOURS, View
+
+
+@dataclass(frozen=True)
+class TrackedPoints:
+    """The sites whose image points are a view's features: their MJCF names, whether they
+    ride on the hand (markers) or stay in the world (landmarks), and the geom groups left
+    out of feature frames (the other view's points)."""
+
+    sites: tuple[str, ...]
+    in_hand: bool
+    hidden_groups: tuple[int, ...]
+
+    @property
+    def count(self) -> int:
+        """Number of points k (the features are 2k pixel coordinates)."""
+        return len(self.sites)
+
+
+def tracked_points(view: View, n_points: int, landmarks: str = "board") -> TrackedPoints:
+    """The points ``view`` tracks: ``n_points`` hand markers (or the frame 6 origin ``ee``
+    when ``n_points == 1``), the board landmarks, or the far landmark."""
+    if view == EYE_TO_HAND:
+        sites = ("ee",) if n_points == 1 else tuple(f"marker{i}" for i in range(n_points))
+        return TrackedPoints(sites, True, (GROUP_LANDMARKS, GROUP_FAR_LANDMARK))
+    if landmarks == "far":
+        return TrackedPoints(("landmark_far",), False, (GROUP_MARKERS, GROUP_LANDMARKS))
+    sites = tuple(f"landmark{i}" for i in range(n_points))
+    return TrackedPoints(sites, False, (GROUP_MARKERS, GROUP_FAR_LANDMARK))
+
+
+def camera_in_body(model: mujoco.MjModel, cam_id: int) -> np.ndarray:
+    """4x4 pose of a camera's optical frame (z forward, y down) in its body's frame."""
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, model.cam_quat[cam_id])
+    pose = np.eye(4)
+    pose[:3, :3] = rotation.reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
+    pose[:3, 3] = model.cam_pos[cam_id]
+    return pose
+
+
+class Sensor:
+    """One view of one arm: tracked points, camera, projection, visibility, noise,
+    detection and the exact feature Jacobian (see the module doc).
+
+    The fixed camera's pose is read at ``fix_camera`` (after any randomisation of the
+    model's camera); the wrist camera's pose follows the hand."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        model: mujoco.MjModel,
+        view: View,
+        points: TrackedPoints,
+        image_size: tuple[int, int],
+        pixel_noise: float = 0.0,
+    ) -> None:
+        self.robot, self.model, self.view, self.points = robot, model, view, points
+        self.image_size = image_size
+        self.pixel_noise = float(pixel_noise)
+        self.camera_name = view.mjcf_camera
+        self.cam_id = model.camera(self.camera_name).id
+        self.site_ids = [model.site(name).id for name in points.sites]
+        first, last = self.site_ids[0], self.site_ids[-1]
+        contiguous = self.site_ids == list(range(first, last + 1))
+        self._site_rows = slice(first, last + 1) if contiguous else self.site_ids
+        width, height = image_size
+        self.focal = focal_from_fovy(float(model.cam_fovy[self.cam_id]), height)
+        self.image_corner = np.array([float(width), float(height)])
+        self.principal_point = self.image_corner / 2.0
+        self.intrinsics = np.array(
+            [
+                [self.focal, 0.0, self.principal_point[0]],
+                [0.0, self.focal, self.principal_point[1]],
+                [0.0, 0.0, 1.0],
+            ]
+        )
+        self.camera_in_hand = camera_in_body(model, self.cam_id)
+        # Site positions: in frame 6 for hand markers, in the world for landmarks (m).
+        self.points_local = model.site_pos[self.site_ids].copy()
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        self.points_world = data.site_xpos[self.site_ids].copy()
+        self.colours = MARKER_COLOURS[: points.count]
+        self.fixed_camera: PinholeCamera | None = None
+        self._fixed_view: tuple[np.ndarray, np.ndarray] | None = None
+
+    # ----- camera ------------------------------------------------------------------------
+    def fix_camera(self, data: mujoco.MjData) -> None:
+        """Read the fixed camera's pose from ``data`` (after ``mj_camlight``); no-op for
+        the wrist camera, whose pose follows the hand."""
+        self.fixed_camera, self._fixed_view = None, None
+        if self.view != EYE_TO_HAND:
+            return
+        self.fixed_camera = PinholeCamera.from_mujoco(
+            self.model, data, self.camera_name, *self.image_size
+        )
+        projection = self.intrinsics @ self.fixed_camera.rotation
+        self._fixed_view = (projection.T.copy(), self.intrinsics @ self.fixed_camera.translation)
+
+    def camera_at(self, data: mujoco.MjData) -> PinholeCamera:
+        """The camera model at ``data``'s pose (the fixed one once ``fix_camera`` ran)."""
+        if self.fixed_camera is not None:
+            return self.fixed_camera
+        return PinholeCamera.from_mujoco(self.model, data, self.camera_name, *self.image_size)
+
+    @property
+    def moves_with_hand(self) -> bool:
+        """True for the wrist camera: its pose must be refreshed after every move."""
+        return self._fixed_view is None
+
+    # ----- projection ---------------------------------------------------------------------
+    def project_data(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Pixels (k, 2) and depths (k,) of the tracked points at MuJoCo's current poses
+        (``data`` after ``mj_kinematics`` and, for the wrist camera, ``mj_camlight``).
+        Fixed camera: homogeneous pixels [Z u, Z v, Z] = p @ (K R)^T + K t. Wrist camera:
+        optical-frame points ((p - c) @ R_mj) * (1, -1, -1), R_mj the MuJoCo camera frame
+        (x right, y up, z back) in world axes, c its centre."""
+        points = data.site_xpos[self._site_rows]
+        if self._fixed_view is not None:
+            projection_t, offset = self._fixed_view
+            homogeneous = points @ projection_t + offset
+            depths = homogeneous[:, 2]
+            if depths.min() > 0:
+                return homogeneous[:, :2] / homogeneous[:, 2:], depths
+            with np.errstate(divide="ignore", invalid="ignore"):
+                return homogeneous[:, :2] / homogeneous[:, 2:], depths
+        rotation_t = data.cam_xmat[self.cam_id].reshape(3, 3) * MUJOCO_TO_OPTICAL_AXES
+        return self._project_optical((points - data.cam_xpos[self.cam_id]) @ rotation_t)
+
+    def _project_optical(self, camera_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pixels (..., 2) and depths (...) of points (..., 3) in the optical frame."""
+        depths = camera_points[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pixels = self.focal * camera_points[..., :2] / depths[..., None] + self.principal_point
+        return pixels, depths
+
+    def project_q(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pixels (N, k, 2) and depths (N, k) of the tracked points for a batch of joint
+        configurations ``q`` (N, 6) rad, through the DH chain (the same numbers as
+        MuJoCo's poses to ~1e-15 m). The fixed camera must have been fixed."""
+        hands = self.robot.base_in_world @ forward_kinematics(self.robot, q)[:, -1]
+        if self.points.in_hand:
+            world = np.einsum("nij,kj->nki", hands[:, :3, :3], self.points_local)
+            world += hands[:, None, :3, 3]
+        else:
+            world = np.broadcast_to(self.points_world, (len(q), *self.points_world.shape))
+        if self.view == EYE_TO_HAND:
+            if self.fixed_camera is None:
+                raise RuntimeError("fix_camera(data) must run before projecting")
+            camera = self.fixed_camera
+            return self._project_optical(world @ camera.rotation.T + camera.translation)
+        poses = hands @ self.camera_in_hand
+        rotations, centres = poses[:, :3, :3], poses[:, :3, 3]
+        return self._project_optical(np.einsum("nki,nij->nkj", world - centres[:, None], rotations))
+
+    def in_image(self, pixels: np.ndarray, depths: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Mask (..., k): in front of the camera and at least ``margin`` px inside."""
+        return (
+            (depths > 0)
+            & np.all(pixels >= margin, axis=-1)
+            & np.all(pixels <= self.image_corner - margin, axis=-1)
+        )
+
+    def in_view(self, data: mujoco.MjData, margin_px: float, min_depth: float) -> bool:
+        """Every tracked point at least ``margin_px`` inside the image and ``min_depth`` m
+        in front of the camera at ``data``'s poses (``PinholeCamera.project``)."""
+        camera = PinholeCamera.from_mujoco(self.model, data, self.camera_name, *self.image_size)
+        pixels, depths = camera.project(data.site_xpos[self.site_ids])
+        return bool(np.all(camera.in_image(pixels, depths, margin_px) & (depths >= min_depth)))
+
+    # ----- measurement ------------------------------------------------------------------
+    def detect(self, frame: np.ndarray, previous: np.ndarray | None) -> Detection:
+        """The tracked markers found in a rendered RGB frame: searched in a window around
+        the ``previous`` centroids (k, 2; px) when given, else in the whole frame."""
+        if previous is None:
+            return detect_markers(frame, self.colours)
+        return track_markers(frame, previous, self.colours)
+
+    def add_noise(self, pixels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """``pixels`` plus zero-mean Gaussian noise of ``pixel_noise`` px (none at 0)."""
+        if self.pixel_noise > 0:
+            return pixels + rng.normal(0.0, self.pixel_noise, pixels.shape)
+        return pixels
+
+    # ----- exact Jacobian (privileged) ---------------------------------------------------
+    def jacobian(self, q: np.ndarray, data: mujoco.MjData) -> np.ndarray:
+        """Exact Jacobian (2k, 6), px/rad, of the model features with respect to every
+        joint at ``q`` (rad, 6). Eye-to-hand: the report's section 3.2.3. Eye-in-hand: the
+        landmark is fixed and the camera (R, c) moves with the hand,
+        dX/dq_i = -R^T (w_i x (p - c) + dc/dq_i). ``data`` gives the fixed camera's pose
+        when ``fix_camera`` has not run."""
+        robot = self.robot
+        base_rotation = robot.base_in_world[:3, :3]
+        hand = robot.base_in_world @ forward_kinematics(robot, q)[-1]
+        rows = []
+        if self.view == EYE_TO_HAND:
+            cam = self.camera_at(data)
+            for local in self.points_local:
+                world = hand[:3, :3] @ local + hand[:3, 3]
+                d_world = base_rotation @ point_jacobian(robot, q, local)
+                d_cam = cam.rotation @ d_world
+                rows.append(cam.point_jacobian(cam.to_camera(world[None]))[0] @ d_cam)
+            return np.vstack(rows)
+        pose = hand @ self.camera_in_hand
+        rotation = pose[:3, :3].T
+        centre = pose[:3, 3]
+        cam = PinholeCamera(
+            *self.image_size, self.focal, *self.principal_point, rotation, -rotation @ centre
+        )
+        omega = base_rotation @ geometric_jacobian(robot, q)[3:]
+        c_dot = base_rotation @ point_jacobian(robot, q, self.camera_in_hand[:3, 3])
+        for p in self.points_world:
+            d_world = -(np.cross(omega.T, p - centre).T + c_dot)
+            d_cam = rotation @ d_world
+            rows.append(cam.point_jacobian(cam.to_camera(p[None]))[0] @ d_cam)
+        return np.vstack(rows)
