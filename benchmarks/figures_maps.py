@@ -10,8 +10,6 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from pkm_gym.camera import PinholeCamera
-
 
 @dataclass(frozen=True)
 class View:
@@ -49,11 +47,9 @@ class PointMap:
         self.data.qpos[:] = q
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
-        camera = PinholeCamera.from_mujoco(
-            self.model, self.data, self.env.camera_name, *self.env.image_size
-        )
+        camera = self.env.sensor.camera_at(self.data)
         points = self.data.site_xpos[self.site_ids].copy()
-        pixels, depths = camera.project(points)
+        pixels, depths = self.env.sensor.project_reference(self.data)
         return View(
             points,
             pixels,

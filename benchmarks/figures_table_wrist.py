@@ -18,9 +18,9 @@ from pkm_gym.benchmarks.figures_common import (
 from pkm_gym.benchmarks.figures_maps import PointMap, joint_pose
 from pkm_gym.benchmarks.report import save_figure
 
-from pkm_gym.envs.pkm_env import TABLE_2_1_HELD
 from pkm_gym.kinematics import forward_kinematics
 from pkm_gym.robots.puma560 import PUMA560
+from pkm_gym.tasks import TABLE_2_1_HELD
 
 # The report's Table 2.1 (Cucka and Ohya 1994, section 2.2.2), one row per joint:
 # l_i (mm), alpha_i (rad), d_i (mm), beta_i (rad; None where beta_i is q_1 or q_2).
@@ -114,7 +114,7 @@ def table_2_1() -> list[FigureCheck]:
 
 def _wrist_pose(j2: float, j5: float) -> np.ndarray:
     """Six joint angles (rad): Table 2.1's values with J2 and J5 set."""
-    q = TABLE_2_1_HELD.copy()
+    q = np.array(TABLE_2_1_HELD)
     q[1], q[4] = j2, j5
     return q
 

@@ -21,9 +21,8 @@ from tqdm import tqdm
 
 import pkm_gym  # noqa: F401  (registers the envs, sets the GL default)
 from pkm_gym import controllers
-from pkm_gym.assets import load_model
 from pkm_gym.atomic_files import write_text_atomic
-from pkm_gym.camera import MUJOCO_TO_OPTICAL_AXES, focal_from_fovy
+from pkm_gym.model_view import view_sensor
 from pkm_gym.rendering import open_renderer, scene_option, set_render_quality
 
 PUMA = "pkm_gym/Puma560EyeToHand-v0"
@@ -73,17 +72,13 @@ def _env_runner(env: gym.Env, actions: list[np.ndarray] | None = None) -> Runner
 
 
 def bare_loop() -> Runner:
-    """Set qpos, mj_kinematics, project the four marker sites with numpy."""
-    model = load_model("puma560")
+    """Set qpos, mj_kinematics, project the four marker sites (the sensor's numpy path)."""
+    sensor = view_sensor("puma560", "eye_to_hand", (640, 480))
+    model = sensor.model
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     mujoco.mj_camlight(model, data)
-    cam = model.camera("fixed_cam").id
-    rotation_t = data.cam_xmat[cam].reshape(3, 3) * MUJOCO_TO_OPTICAL_AXES
-    centre = data.cam_xpos[cam].copy()
-    focal = focal_from_fovy(float(model.cam_fovy[cam]), 480)
-    first = model.site("marker0").id
-    rows = slice(first, first + 4)
+    sensor.fix_camera(data)
     qs = [np.full(6, 0.01 * (-1) ** i) for i in range(64)]
 
     def run(steps: int) -> dict[str, float]:
@@ -91,8 +86,7 @@ def bare_loop() -> Runner:
         for i in range(steps):
             data.qpos[:] = qs[i % 64]
             mujoco.mj_kinematics(model, data)
-            points = (data.site_xpos[rows] - centre) @ rotation_t
-            _ = focal * points[:, :2] / points[:, 2:3] + 320.0
+            sensor.project_data(data)
         return {"step": time.perf_counter() - start}
 
     return run

@@ -1,5 +1,5 @@
-"""Image features: marker centroids detected in a rendered frame (OpenCV), and the same
-points predicted from the model (MuJoCo site positions through the pinhole camera).
+"""Image features: marker centroids detected in a rendered frame (OpenCV). The same points
+predicted from the model come from ``pkm_gym.sensor``.
 
 Pixels follow ``pkm_gym.camera``: x right, y down, origin at the top-left pixel corner.
 """
@@ -9,10 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import cv2
-import mujoco
 import numpy as np
 
-from pkm_gym.camera import PinholeCamera
 from pkm_gym.registry import MARKER_COLOURS, marker
 
 # A marker pixel: hue within HUE_TOLERANCE of its marker's (OpenCV 0..180), saturation
@@ -125,21 +123,3 @@ def track_markers(
     if not detection.visible.all() or cut.any():
         return detect_markers(image_rgb, colours, min_area)
     return Detection(detection.centroids + (x0, y0), detection.visible, detection.areas)
-
-
-def site_positions(model: mujoco.MjModel, data: mujoco.MjData, names: list[str]) -> np.ndarray:
-    """World positions (k, 3), m, of the named sites (``data`` after mj_kinematics)."""
-    ids = []
-    for name in names:
-        site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
-        if site_id < 0:
-            raise ValueError(f"no site {name!r} in the model")
-        ids.append(site_id)
-    return data.site_xpos[ids].copy()
-
-
-def project_sites(
-    camera: PinholeCamera, model: mujoco.MjModel, data: mujoco.MjData, names: list[str]
-) -> tuple[np.ndarray, np.ndarray]:
-    """Model features: pixels (k, 2) and depths (k,) of the named sites."""
-    return camera.project(site_positions(model, data, names))

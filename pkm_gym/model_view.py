@@ -10,17 +10,12 @@ import mujoco
 import numpy as np
 
 from pkm_gym.assets import load_model
-from pkm_gym.camera import PinholeCamera
-from pkm_gym.features import detect_markers, project_sites
+from pkm_gym.features import detect_markers
 from pkm_gym.kinematics import check_q
-from pkm_gym.mjcf_builder import (
-    GROUP_FAR_LANDMARK,
-    GROUP_LANDMARKS,
-    GROUP_MARKERS,
-)
-from pkm_gym.registry import MARKER_COLOURS
+from pkm_gym.registry import EYE_IN_HAND, MARKERS, get_view
 from pkm_gym.rendering import open_renderer, render_frame, set_render_quality
 from pkm_gym.robots import get_robot
+from pkm_gym.sensor import Sensor, tracked_points
 from pkm_gym.tasks import sample_viewed_configuration
 
 # Display poses (deg) for the fixed camera: arm raised, wrist bent toward the camera.
@@ -28,17 +23,17 @@ DISPLAY_POSES_DEG = {
     "puma560": (30.0, -40.0, 160.0, 20.0, -50.0, 0.0),
     "js10": (30.0, -110.0, 190.0, 20.0, -50.0, 0.0),
 }
-_DRAW_BGR = {"red": (0, 0, 255), "green": (0, 200, 0), "blue": (255, 0, 0), "yellow": (0, 220, 255)}
+#: Older camera names, still accepted: the MJCF camera of each view.
+CAMERA_ALIASES = {"fixed_cam": "eye_to_hand", "wrist_cam": "eye_in_hand"}
 
 
-def viewed_points(camera: str) -> tuple[list[str], tuple[int, ...]]:
-    """The sites a camera tracks and the geom groups hidden from its feature frames:
-    the fixed camera sees the hand markers, the wrist camera the landmarks."""
-    if camera == "fixed_cam":
-        return [f"marker{i}" for i in range(4)], (GROUP_LANDMARKS, GROUP_FAR_LANDMARK)
-    if camera == "wrist_cam":
-        return [f"landmark{i}" for i in range(4)], (GROUP_MARKERS, GROUP_FAR_LANDMARK)
-    raise ValueError(f"unknown camera {camera!r}; cameras: fixed_cam, wrist_cam")
+def view_sensor(robot_name: str, view_name: str, size: tuple[int, int]) -> Sensor:
+    """The sensor of a view (``eye_to_hand`` or ``eye_in_hand``; the MJCF camera names
+    ``fixed_cam``/``wrist_cam`` also work) tracking all four markers or landmarks."""
+    view = get_view(CAMERA_ALIASES.get(view_name, view_name))
+    robot = get_robot(robot_name)
+    model = load_model(robot.name)
+    return Sensor(robot, model, view, tracked_points(view, 4), size)
 
 
 def render_model_view(
@@ -54,32 +49,24 @@ def render_model_view(
     projected points (circles) and the detected centroids (crosses), write the PNG
     ``out`` and return a one-paragraph summary with the projection errors in px."""
     robot = get_robot(robot_name)
-    sites, hidden = viewed_points(camera)
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise ValueError(f"--out must be a .png file, got {out}")
     width, height = size
     if width < 16 or height < 16:
         raise ValueError(f"image size must be at least 16x16, got {width}x{height}")
-    model = load_model(robot.name)
+    sensor = view_sensor(robot.name, camera, size)
+    model, camera = sensor.model, sensor.camera_name
+    sites, hidden = sensor.points.sites, sensor.points.hidden_groups
     if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
         raise ValueError(
             f"image size {width}x{height} exceeds the model's offscreen buffer "
             f"{model.vis.global_.offwidth}x{model.vis.global_.offheight}"
         )
     data = mujoco.MjData(model)
-    if q is None and camera == "wrist_cam":
-        q = sample_viewed_configuration(
-            robot,
-            model,
-            data,
-            camera,
-            sites,
-            np.random.default_rng(seed),
-            size,
-            margin_px=40,
-            hidden_groups=hidden,
-        )
+    if q is None and sensor.view == EYE_IN_HAND:
+        bounds = (robot.q_min, robot.q_max)
+        q = sample_viewed_configuration(sensor, data, np.random.default_rng(seed), bounds, 40)
     elif q is None:
         q = np.radians(DISPLAY_POSES_DEG[robot.name])
     q = check_q(robot, q)
@@ -94,14 +81,14 @@ def render_model_view(
         detection = detect_markers(render_frame(renderer, data, camera, hidden))
         set_render_quality(model, video=True)
         picture = render_frame(renderer, data, camera, hidden)
-    cam = PinholeCamera.from_mujoco(model, data, camera, width, height)
-    projected, depths = project_sites(cam, model, data, sites)
-    visible = cam.in_image(projected, depths)
+    sensor.fix_camera(data)
+    projected, depths = sensor.project_data(data)
+    visible = sensor.in_image(projected, depths)
 
     canvas = np.ascontiguousarray(picture[..., ::-1])
     errors = np.linalg.norm(detection.centroids - projected, axis=1)
-    for i, colour in enumerate(MARKER_COLOURS):
-        bgr = _DRAW_BGR[colour]
+    for i, marker in enumerate(MARKERS):
+        bgr = marker.draw_rgb[::-1]
         if visible[i]:
             centre = tuple(int(round(v * 16)) for v in projected[i] - 0.5)
             cv2.circle(canvas, centre, 12 * 16, bgr, 1, cv2.LINE_AA, shift=4)
@@ -118,7 +105,8 @@ def render_model_view(
         if detection.visible[i]:
             tip = tuple(int(round(v)) for v in detection.centroids[i] - 0.5)
             cv2.drawMarker(canvas, tip, (255, 255, 255), cv2.MARKER_CROSS, 8, 1)
-    label = f"{robot.title} / {camera} / q(deg) = " + ", ".join(f"{v:.0f}" for v in np.degrees(q))
+    angles = ", ".join(f"{v:.0f}" for v in np.degrees(q))
+    label = f"{robot.title} / {sensor.view.name} / q(deg) = {angles}"
     cv2.putText(
         canvas, label, (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA
     )

@@ -150,6 +150,11 @@ class Sensor:
         rotation_t = data.cam_xmat[self.cam_id].reshape(3, 3) * MUJOCO_TO_OPTICAL_AXES
         return self._project_optical((points - data.cam_xpos[self.cam_id]) @ rotation_t)
 
+    def project_reference(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The same numbers as ``project_data`` (to rounding) through the reference
+        ``PinholeCamera.project``, the one checked against detected centroids."""
+        return self.camera_at(data).project(data.site_xpos[self.site_ids])
+
     def _project_optical(self, camera_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixels (..., 2) and depths (...) of points (..., 3) in the optical frame."""
         depths = camera_points[..., 2]

@@ -25,6 +25,8 @@ from pkm_gym.sensor import Sensor
 INIT_TRIES = 2_000
 GOAL_DRAWS = 10
 GOAL_TRIES = 20_000
+# The report's 2-DOF arm, Table 2.1: J3 = pi/2, J4..J6 = 0 (rad).
+TABLE_2_1_HELD = (0.0, 0.0, np.pi / 2, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -82,8 +84,6 @@ def task_spec(
         min_camera_height=0.2 if view == EYE_IN_HAND else -np.inf,
         line_of_sight=True,
     )
-    # The report's 2-DOF arm, Table 2.1: J3 = pi/2, J4..J6 = 0.
-    table_2_1_held = (0.0, 0.0, np.pi / 2, 0.0, 0.0, 0.0)
     if landmarks == "far":
         if view != EYE_IN_HAND or n_points != 1 or n_joints != 2:
             raise ValueError(
@@ -92,7 +92,7 @@ def task_spec(
             )
         # The report's example (section 2.2.3): J1 and J2 over a quarter revolution about
         # the pose that points the stretched arm (and camera) along y0 at the landmark.
-        held = (np.pi / 2, 0.0, *table_2_1_held[2:])
+        held = (np.pi / 2, 0.0, *TABLE_2_1_HELD[2:])
         return replace(
             base,
             name="far_landmark",
@@ -114,7 +114,7 @@ def task_spec(
             base,
             name="two_dof",
             description="the report's 2-DOF arm (Table 2.1), fixed camera",
-            held_q=table_2_1_held,
+            held_q=TABLE_2_1_HELD,
             line_of_sight=n_points != 1,
         )
     if view == EYE_IN_HAND and n_joints == 3:

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from pkm_gym.camera import PinholeCamera, euler_zxz, focal_from_fovy
-from pkm_gym.features import detect_markers, project_sites
-from pkm_gym.model_view import viewed_points
+from pkm_gym.features import detect_markers
+from pkm_gym.model_view import view_sensor
 from pkm_gym.rendering import open_renderer, render_frame, set_render_quality
 from pkm_gym.tasks import sample_viewed_configuration
 
@@ -105,18 +105,17 @@ def test_interaction_matrix_matches_finite_differences() -> None:
 @pytest.mark.parametrize("camera", ["fixed_cam", "wrist_cam"])
 def test_projection_lands_on_detected_centroid(robot, model_and_data, camera) -> None:
     model, data = model_and_data
-    sites, hidden = viewed_points(camera)
+    sensor = view_sensor(robot.name, camera, (640, 480))
+    sites, hidden = sensor.points.sites, sensor.points.hidden_groups
     rng = np.random.default_rng(6)
     errors, detected, total = [], 0, 0
     set_render_quality(model, video=False)
     with open_renderer(model, 640, 480) as renderer:
         for _ in range(20):
-            sample_viewed_configuration(
-                robot, model, data, camera, sites, rng, hidden_groups=hidden
-            )
+            sample_viewed_configuration(sensor, data, rng, (robot.q_min, robot.q_max))
             detection = detect_markers(render_frame(renderer, data, camera, hidden))
-            cam = PinholeCamera.from_mujoco(model, data, camera, 640, 480)
-            projected, _ = project_sites(cam, model, data, sites)
+            sensor.fix_camera(data)
+            projected, _ = sensor.project_data(data)
             total += len(sites)
             detected += int(detection.visible.sum())
             errors.extend(

@@ -133,7 +133,7 @@ class PKMEnv(gym.Env, EzPickle):
     def _model_features(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """Projected pixels (k, 2) and depths (k,) of the tracked sites (the reference:
         ``PinholeCamera.project``)."""
-        return self.sensor.camera_at(data).project(data.site_xpos[self.sensor.site_ids])
+        return self.sensor.project_reference(data)
 
     def _project_sites(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """The same numbers as ``_model_features`` with a few numpy calls."""
