@@ -4,23 +4,21 @@ from pkm_gym.rendering import default_gl_backend
 
 default_gl_backend()
 
+from pkm_gym.registry import register_robot  # noqa: E402  (after the GL default)
+
 __version__ = "0.1.0"
+__all__ = ["register_robot"]
 
 
 def _register() -> None:
-    """Register every robot x view task with Gymnasium (``pkm_gym.registry.env_id``)."""
-    import gymnasium as gym
+    """Register every robot x view task and the report's examples with Gymnasium
+    (``pkm_gym.registry``)."""
+    from pkm_gym.registry import register_envs, register_report_examples
+    from pkm_gym.robots import ROBOTS
 
-    from pkm_gym.registry import MAX_EPISODE_STEPS, robot_view_ids
-
-    for env_id, (robot, camera) in robot_view_ids().items():
-        if env_id not in gym.registry:
-            gym.register(
-                id=env_id,
-                entry_point="pkm_gym.envs:PKMEnv",
-                kwargs={"robot": robot, "camera": camera},
-                max_episode_steps=MAX_EPISODE_STEPS,
-            )
+    for robot in ROBOTS.values():
+        register_envs(robot)
+    register_report_examples()
 
 
 _register()

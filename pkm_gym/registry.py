@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from pkm_gym.robots import ROBOTS, Robot
+from pkm_gym.robots.style import ArmStyle
 
 NAMESPACE = "pkm_gym"
 VERSION = "v0"
@@ -83,3 +84,89 @@ def robot_view_ids() -> dict[str, tuple[str, str]]:
         for robot in ROBOTS.values()
         for view in VIEWS.values()
     }
+
+
+def register_envs(robot: Robot) -> tuple[str, ...]:
+    """Register ``robot``'s env id for every view with Gymnasium (those not yet
+    registered); returns all its ids, in view order."""
+    import gymnasium as gym
+
+    ids = []
+    for view in VIEWS.values():
+        robot_env_id = env_id(robot, view)
+        if robot_env_id not in gym.registry:
+            gym.register(
+                id=robot_env_id,
+                entry_point="pkm_gym.envs:PKMEnv",
+                kwargs={"robot": robot.name, "camera": view.name},
+                max_episode_steps=MAX_EPISODE_STEPS,
+            )
+        ids.append(robot_env_id)
+    return tuple(ids)
+
+
+def register_robot(robot: Robot, style: ArmStyle) -> tuple[str, ...]:
+    """Make ``robot`` known with its model ``style`` (``pkm_gym.robots.register_robot``;
+    its model is then built in memory) and register its env ids with Gymnasium, e.g.
+    ``pkm_gym/<title_id>EyeToHand-v0``; returns the ids."""
+    from pkm_gym.robots import register_robot as add_robot
+
+    add_robot(robot, style)
+    return register_envs(robot)
+
+
+@dataclass(frozen=True)
+class TaskVariant:
+    """One of the report's examples registered as its own env id: ``pkm_gym/<robot
+    title_id><title>-v0`` made with ``kwargs``."""
+
+    title: str
+    robot: str
+    view: View
+    kwargs: tuple[tuple[str, object], ...]
+    description: str
+
+
+REPORT_EXAMPLES: tuple[TaskVariant, ...] = (
+    TaskVariant(
+        "TwoDof",
+        "puma560",
+        EYE_TO_HAND,
+        (("n_joints", 2), ("n_markers", 1)),
+        "the report's 2-DOF arm (Table 2.1) seen by the fixed camera, the hand origin the point",
+    ),
+    TaskVariant(
+        "FarLandmark",
+        "puma560",
+        EYE_IN_HAND,
+        (("n_joints", 2), ("n_markers", 1), ("landmarks", "far")),
+        "the report's far landmark (section 2.2.3) seen from the wrist of the 2-DOF arm",
+    ),
+)
+
+
+def register_report_examples() -> tuple[str, ...]:
+    """Register each of ``REPORT_EXAMPLES`` with Gymnasium; returns their ids."""
+    import gymnasium as gym
+
+    ids = []
+    for variant in REPORT_EXAMPLES:
+        variant_id = env_id(ROBOTS[variant.robot], variant.view, variant.title)
+        if variant_id not in gym.registry:
+            gym.register(
+                id=variant_id,
+                entry_point="pkm_gym.envs:PKMEnv",
+                kwargs={
+                    "robot": variant.robot,
+                    "camera": variant.view.name,
+                    **dict(variant.kwargs),
+                },
+                max_episode_steps=MAX_EPISODE_STEPS,
+            )
+        ids.append(variant_id)
+    return tuple(ids)
+
+
+def all_env_ids() -> tuple[str, ...]:
+    """Every registered pkm-gym id: robot x view, then the report's examples."""
+    return (*robot_view_ids(), *(env_id(ROBOTS[v.robot], v.view, v.title) for v in REPORT_EXAMPLES))
