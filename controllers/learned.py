@@ -1,9 +1,19 @@
-"""A saved stable-baselines3 policy (SAC, PPO or TD3) as a controller: its action is the
-policy's output in [-1, 1] for the env's Dict observation, loaded on the CPU."""
+"""A trained stable-baselines3 policy (SAC, PPO or TD3) as a controller: its action is the
+policy's output in [-1, 1] for the env's Dict observation, computed on the CPU.
+
+A model folder in the safe format (``policy_files``) loads without unpickling anything.
+SB3's own ``.zip`` and ``_vecnormalize.pkl`` files are unpickled when loaded, which runs
+whatever code they hold, so they load only with ``trust=True``. Either way the model's
+``training.json``, where there is one, must name the env it runs on, with the same options
+but for those of the task (``FREE_OPTIONS``)."""
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
+import json
 import pickle
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +21,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from pkm_gym.controllers.base import Controller
+from pkm_gym.controllers.policy_files import (
+    DESCRIPTION_FILE,
+    ObservationNormalizer,
+    load_normalizer,
+    load_policy,
+)
+from pkm_gym.controllers.shipped_models import resolve_model
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
@@ -20,14 +37,43 @@ from stable_baselines3.common.vec_env import VecNormalize
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 
+from pkm_gym.envs.options import EnvOptions
+
+#: SB3's model file in a folder that ``pkm-gym train --out`` wrote.
+ZIP_FILE = "model.zip"
 #: Statistics of a VecNormalize wrapper saved beside ``model.zip``: ``model_vecnormalize.pkl``.
 VECNORMALIZE_SUFFIX = "_vecnormalize.pkl"
+#: What ``pkm-gym train`` records about the run, the env id and kwargs among it.
+TRAINING_FILE = "training.json"
 #: Each algorithm by the base class of the policies it saves.
 ALGORITHM_OF_POLICY: tuple[tuple[type[BasePolicy], type[BaseAlgorithm]], ...] = (
     (SACPolicy, SAC),
     (TD3Policy, TD3),
     (ActorCriticPolicy, PPO),
 )
+#: Env options that a policy may run with other values of than it was trained with: the
+#: task distribution and its scoring, noise, rendering and privileged info. Every other
+#: option (robot, camera, joints, features, landmarks, control, image size, step size)
+#: sets what the policy sees or what its action does, and must match.
+FREE_OPTIONS = frozenset(
+    {
+        "start_within_rad",
+        "success_px",
+        "reward",
+        "terminate_on_success",
+        "margin_px",
+        "pixel_noise",
+        "camera_jitter_m",
+        "camera_jitter_rad",
+        "render_mode",
+        "render_camera",
+        "render_overlay",
+        "privileged_info",
+    }
+)
+#: Keyword arguments of ``gymnasium.make`` itself, not options of the env.
+MAKE_ARGUMENTS = frozenset(inspect.signature(gym.make).parameters) - {"id", "kwargs"}
+TRUST_HINT = "load it only from a source you trust, with --trust-model (python: trust=True)"
 
 
 def _algorithm(policy_class: Any, path: Path) -> type[BaseAlgorithm]:
@@ -50,7 +96,8 @@ def _check_spaces(data: dict[str, Any], env: gym.Env, path: Path) -> None:
 def load_model(path: str | Path, env: gym.Env) -> BaseAlgorithm:
     """The SB3 model saved at ``path`` (``.zip``) on the CPU, its algorithm read from the
     file; ValueError when the file is missing or unreadable or its observation or action
-    space differs from ``env``'s. Off-policy models load without their replay buffer."""
+    space differs from ``env``'s. Off-policy models load without their replay buffer.
+    This unpickles the file: call it only for a file from a trusted source."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"no stable-baselines3 model file at {path}")
@@ -76,7 +123,8 @@ def load_model(path: str | Path, env: gym.Env) -> BaseAlgorithm:
 
 def load_vecnormalize(model_path: str | Path) -> VecNormalize | None:
     """The VecNormalize statistics saved beside ``model_path``, or None when there are
-    none; ValueError when the file holds something else."""
+    none; ValueError when the file holds something else. This unpickles the file: call
+    it only for a file from a trusted source."""
     model_path = Path(model_path)
     path = model_path.with_name(model_path.stem + VECNORMALIZE_SUFFIX)
     if not path.is_file():
@@ -91,19 +139,83 @@ def load_vecnormalize(model_path: str | Path) -> VecNormalize | None:
     return statistics
 
 
+def _settings(env_id: str, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The options, defaults included, that ``gymnasium.make(env_id, **kwargs)`` builds
+    its env with, as JSON values, less the ``FREE_OPTIONS``."""
+    given = {key: value for key, value in kwargs.items() if key not in MAKE_ARGUMENTS}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # records keep renamed options
+        options = EnvOptions.from_kwargs(**{**gym.spec(env_id).kwargs, **given})
+    settings = json.loads(json.dumps(dataclasses.asdict(options)))
+    return {key: value for key, value in settings.items() if key not in FREE_OPTIONS}
+
+
+def check_training_env(record_path: Path, env: gym.Env) -> None:
+    """ValueError unless ``env`` has the id of the env recorded in ``record_path`` (a
+    ``training.json``) and the same options, but for the ``FREE_OPTIONS``."""
+    try:
+        record = json.loads(record_path.read_text())
+        trained_id, trained_kwargs = record["env_id"], dict(record.get("env_kwargs", {}))
+    except (OSError, ValueError, TypeError, KeyError) as error:
+        raise ValueError(f"cannot read the env id and kwargs in {record_path}: {error}") from error
+    model = record_path.parent
+    if env.spec is None:
+        raise ValueError(f"the model at {model} runs only on an env made with gymnasium.make")
+    if trained_id != env.spec.id:
+        raise ValueError(f"the model at {model} was trained on {trained_id}, not {env.spec.id}")
+    try:
+        trained = _settings(trained_id, trained_kwargs)
+    except Exception as error:  # gymnasium's errors for unregistered ids; bad options
+        raise ValueError(f"{record_path}: not the options of {trained_id}: {error}") from error
+    running = _settings(env.spec.id, env.spec.kwargs)
+    differ = sorted(key for key in trained if trained[key] != running.get(key))
+    if differ:
+        was = ", ".join(f"{key}={trained.get(key)!r}" for key in differ)
+        has = ", ".join(f"{key}={running.get(key)!r}" for key in differ)
+        raise ValueError(f"the model at {model} was trained with {was}; this env has {has}")
+
+
+Normalizer = ObservationNormalizer | VecNormalize
+
+
+def open_model(path: Path, env: gym.Env, trust: bool) -> tuple[BasePolicy, Normalizer | None]:
+    """The policy and observation normaliser saved at ``path`` for ``env``: a folder in the
+    safe format, or SB3's ``.zip`` (or a folder holding ``model.zip``) only when ``trust``."""
+    if path.is_dir() and (path / DESCRIPTION_FILE).is_file():
+        check_training_env(path / TRAINING_FILE, env)
+        return load_policy(path, env), load_normalizer(path, env)
+    zip_path = path / ZIP_FILE if path.is_dir() else path
+    if not zip_path.is_file():
+        raise ValueError(
+            f"no model at {path}: give a folder that pkm-gym train --out wrote, "
+            "or a stable-baselines3 .zip"
+        )
+    if not trust:
+        raise ValueError(
+            f"{zip_path} is a stable-baselines3 pickle file, and loading one runs any code "
+            f"it holds: {TRUST_HINT}"
+        )
+    record = zip_path.parent / TRAINING_FILE
+    if record.is_file():
+        check_training_env(record, env)
+    return load_model(zip_path, env).policy, load_vecnormalize(zip_path)
+
+
 class SB3Policy(Controller):
-    """A trained stable-baselines3 policy. Observations are normalised with the saved
-    VecNormalize statistics when the model has them (rewards are not used). Loading
-    unpickles parts of the files: load only models from a trusted source."""
+    """A trained stable-baselines3 policy: ``path`` names a shipped model or is a path
+    (``shipped_models.resolve_model``). Observations are normalised with the saved
+    VecNormalize statistics when the model has them (rewards are not used). ``trust``
+    allows SB3's pickle files, which can run code: only for a trusted source."""
 
     name = "sb3"
     phase = "policy"
 
-    def __init__(self, env: gym.Env, path: str, deterministic: bool = True) -> None:
+    def __init__(
+        self, env: gym.Env, path: str, deterministic: bool = True, trust: bool = False
+    ) -> None:
         super().__init__(env)
-        self.path = Path(path)
-        self.model = load_model(self.path, env)
-        self.normalizer = load_vecnormalize(self.path)
+        self.path = resolve_model(path)
+        self.policy, self.normalizer = open_model(self.path, env, trust)
         self.deterministic = bool(deterministic)
 
     def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
@@ -112,4 +224,4 @@ class SB3Policy(Controller):
     def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
         if self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs)
-        return self.model.predict(obs, deterministic=self.deterministic)[0]
+        return self.policy.predict(obs, deterministic=self.deterministic)[0]

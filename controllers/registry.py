@@ -1,9 +1,11 @@
-"""Build controllers by name: ``make("pkm", env, law="gradient")``, or a saved
-stable-baselines3 policy with ``make("sb3:PATH", env)``."""
+"""Build controllers by name: ``make("pkm", env, law="gradient")``, or a trained
+stable-baselines3 policy with ``make("sb3:NAME", env)`` or ``make("sb3:PATH", env)``."""
 
 from __future__ import annotations
 
 import inspect
+import math
+import typing
 from typing import Any
 
 import gymnasium as gym
@@ -11,7 +13,6 @@ from pkm_gym.controllers.base import Controller
 from pkm_gym.controllers.broyden import BroydenController
 from pkm_gym.controllers.ibvs import IBVSExactController, IBVSGoalController
 from pkm_gym.controllers.pkm import PKMController
-from pkm_gym.controllers.shipped_models import resolve_model
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
@@ -33,20 +34,51 @@ def _lookup(name: str) -> type[Controller]:
 
 
 SB3_PREFIX = "sb3:"
+#: How each annotated type of a constructor parameter is named in errors.
+KIND_NAMES = {bool: "true or false", int: "an integer", float: "a finite number", str: "text"}
+
+
+def _fits(value: Any, kind: Any) -> bool:
+    if kind is type(None):
+        return value is None
+    if kind in (int, float) and isinstance(value, bool):
+        return False  # booleans are not numbers
+    if kind is float:
+        return isinstance(value, int | float) and math.isfinite(value)
+    return isinstance(value, kind)
+
+
+def _check_values(name: str, cls: type[Controller], params: dict[str, Any]) -> None:
+    """ValueError naming the first parameter whose value is not of the type that ``cls``
+    annotates it with (numbers finite, booleans not numbers, null only where allowed)."""
+    hints = typing.get_type_hints(cls.__init__)
+    for key, value in params.items():
+        hint = hints.get(key, object)  # unannotated: any value
+        kinds = typing.get_args(hint) or (hint,)
+        if not any(_fits(value, kind) for kind in kinds):
+            allowed = " or ".join(KIND_NAMES.get(kind, "null") for kind in kinds)
+            raise ValueError(f"{name}: {key}={value!r} is not valid: must be {allowed}")
 
 
 def make(name: str, env: gym.Env, **params: Any) -> Controller:
-    """The controller ``name`` for ``env``; ValueError for unknown names or parameters.
-    ``"sb3:PATH"`` loads a stable-baselines3 model saved at PATH (``.zip``), or the
-    shipped model of that name (``controllers.shipped_models``)."""
+    """The controller ``name`` for ``env``; ValueError for unknown names, parameters or
+    values of the wrong type. ``"sb3:NAME"`` loads the shipped model NAME
+    (``controllers.shipped_models``) and ``"sb3:PATH"`` a model of one's own: a folder
+    that ``pkm-gym train --out`` wrote, or with ``trust=True`` a pickle-based SB3 file."""
     if name.startswith(SB3_PREFIX):
         from pkm_gym.controllers.learned import SB3Policy
 
-        return SB3Policy(env, str(resolve_model(name[len(SB3_PREFIX) :])), **params)
+        valid = ["deterministic", "trust"]
+        unknown = set(params) - set(valid)
+        if unknown:
+            raise ValueError(f"unknown parameters {sorted(unknown)} for sb3; valid: {valid}")
+        _check_values(name, SB3Policy, params)
+        return SB3Policy(env, name[len(SB3_PREFIX) :], **params)
     cls = _lookup(name)
     unknown = set(params) - set(parameters(name))
     if unknown:
         raise ValueError(
             f"unknown parameters {sorted(unknown)} for {name!r}; valid: {parameters(name)}"
         )
+    _check_values(name, cls, params)
     return cls(env, **params)

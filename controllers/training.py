@@ -1,9 +1,12 @@
 """Training stable-baselines3 agents (SAC with hindsight replay, PPO) on pkm-gym envs.
 
-``train`` writes into one folder: ``model.zip`` (no replay buffer), the VecNormalize
-statistics ``model_vecnormalize.pkl`` when the algorithm normalises, the learning curve
-(``learning_curve.csv`` and ``.png``) and ``training.json`` (what was run, where, how
-long). Hyperparameters come from ``rl_hyperparams.toml`` beside this module.
+``train`` writes into one folder: the policy in the safe format that ``sb3:FOLDER`` loads
+without unpickling (``policy_files``: ``policy.json``, ``policy.safetensors`` and, when
+the algorithm normalises, ``vecnormalize.json``), SB3's own ``model.zip`` (no replay
+buffer) and ``model_vecnormalize.pkl`` for resuming training with SB3 (pickle files: they
+load only with trust), the learning curve (``learning_curve.csv`` and ``.png``) and
+``training.json`` (what was run, where, how long). Hyperparameters come from
+``rl_hyperparams.toml`` beside this module.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import mujoco
 import numpy as np
 import stable_baselines3
 import torch
+from pkm_gym.controllers.policy_files import save_policy
 from stable_baselines3 import PPO, SAC, HerReplayBuffer
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -53,6 +57,8 @@ VECNORMALIZE_SUFFIX = "_vecnormalize.pkl"
 class TrainResult:
     """Where ``train`` wrote its files, and the run's figures."""
 
+    #: The folder: ``sb3:FOLDER`` loads its safe files.
+    folder: Path
     model: Path
     vecnormalize: Path | None
     learning_curve_csv: Path
@@ -258,9 +264,11 @@ def train(
     model.save(buffer)
     write_bytes_atomic(model_path, buffer.getvalue())
     vecnormalize_path = None
-    if isinstance(venv, VecNormalize):
+    normalizer = venv if isinstance(venv, VecNormalize) else None
+    if normalizer is not None:
         vecnormalize_path = out_dir / f"{model_path.stem}{VECNORMALIZE_SUFFIX}"
-        write_bytes_atomic(vecnormalize_path, pickle.dumps(venv))
+        write_bytes_atomic(vecnormalize_path, pickle.dumps(normalizer))
+    save_policy(model, normalizer, out_dir)
     rows = recorder.rows
     csv_path, png_path = out_dir / "learning_curve.csv", out_dir / "learning_curve.png"
     write_bytes_atomic(csv_path, _curve_csv(rows))
@@ -286,6 +294,7 @@ def train(
     metadata_path = out_dir / "training.json"
     write_bytes_atomic(metadata_path, (json.dumps(record, indent=2) + "\n").encode())
     return TrainResult(
+        folder=out_dir,
         model=model_path,
         vecnormalize=vecnormalize_path,
         learning_curve_csv=csv_path,

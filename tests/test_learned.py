@@ -1,6 +1,6 @@
-"""Training SB3 agents on a pkm-gym env writes a model and its records; ``sb3:PATH`` loads
-it back as a controller that acts within the action space, and refuses a missing file or
-a model trained for another env."""
+"""Training SB3 agents on a pkm-gym env writes a model and its records; ``sb3:FOLDER``
+loads it back, without unpickling, as a controller that acts within the action space and
+as SB3's own zip does, and refuses a missing file or a model trained for another env."""
 
 from __future__ import annotations
 
@@ -14,10 +14,19 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from pkm_gym.controllers.learned import SB3Policy  # noqa: E402
+from pkm_gym.controllers.policy_files import (  # noqa: E402
+    DESCRIPTION_FILE,
+    NORMALIZER_FILE,
+    WEIGHTS_FILE,
+    ObservationNormalizer,
+)
 from pkm_gym.controllers.training import CURVE_COLUMNS, hyperparameters, train  # noqa: E402
+from stable_baselines3.common.policies import ActorCriticPolicy  # noqa: E402
+from stable_baselines3.sac.policies import SACPolicy  # noqa: E402
 
 from pkm_gym import controllers  # noqa: E402
 
+SAFE_FILES = (DESCRIPTION_FILE, WEIGHTS_FILE, NORMALIZER_FILE)
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 # Short episodes, so a few hundred steps finish several.
 ENV_KWARGS = {"n_joints": 3, "max_episode_steps": 50}
@@ -38,8 +47,12 @@ def trained(request, tmp_path_factory):
 
 def test_training_writes_model_and_records(trained) -> None:
     algo, result = trained
-    for path in (result.model, result.learning_curve_csv, result.learning_curve_png):
+    safe_files = [
+        result.folder / name for name in (DESCRIPTION_FILE, WEIGHTS_FILE, NORMALIZER_FILE)
+    ]
+    for path in (result.model, result.learning_curve_csv, result.learning_curve_png, *safe_files):
         assert path.is_file() and path.stat().st_size > 0
+    assert json.loads(safe_files[0].read_text())["algo"] == algo
     assert result.vecnormalize is not None and result.vecnormalize.is_file()
     assert result.model.name == "model.zip"
     assert result.vecnormalize.name == "model_vecnormalize.pkl"
@@ -72,10 +85,10 @@ def test_training_writes_model_and_records(trained) -> None:
 def test_loaded_policy_acts_within_the_action_space(trained) -> None:
     algo, result = trained
     env = gym.make(ENV_ID, n_joints=3)
-    controller = controllers.make("sb3:" + str(result.model), env)
+    controller = controllers.make("sb3:" + str(result.folder), env)
     assert isinstance(controller, SB3Policy)
-    assert type(controller.model).__name__ == algo.upper()
-    assert controller.normalizer is not None
+    assert isinstance(controller.policy, {"sac": SACPolicy, "ppo": ActorCriticPolicy}[algo])
+    assert isinstance(controller.normalizer, ObservationNormalizer)
     obs, info = env.reset(seed=0)
     controller.reset(obs, info)
     actions = []
@@ -94,24 +107,44 @@ def test_loaded_policy_acts_within_the_action_space(trained) -> None:
     env.close()
 
 
+def test_safe_files_act_as_the_trusted_zip(trained) -> None:
+    _, result = trained
+    env = gym.make(ENV_ID, n_joints=3)
+    safe = controllers.make("sb3:" + str(result.folder), env)
+    trusted = controllers.make("sb3:" + str(result.model), env, trust=True)
+    assert not isinstance(trusted.normalizer, ObservationNormalizer)  # SB3's VecNormalize
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        np.testing.assert_array_equal(safe.act(obs, info), trusted.act(obs, info))
+    env.close()
+
+
 def test_model_for_another_env_is_refused(trained) -> None:
     _, result = trained
     env = gym.make(ENV_ID, n_joints=6)
-    with pytest.raises(ValueError, match="observation_space"):
-        controllers.make("sb3:" + str(result.model), env)
+    with pytest.raises(ValueError, match="trained with n_joints=3; this env has n_joints=6"):
+        controllers.make("sb3:" + str(result.folder), env)
+    with pytest.raises(ValueError, match="n_joints=3"):  # SB3's zip is checked alike
+        controllers.make("sb3:" + str(result.model), env, trust=True)
     env.close()
 
 
 def test_missing_or_unreadable_model_is_refused(tmp_path) -> None:
     env = gym.make(ENV_ID, n_joints=3)
-    with pytest.raises(ValueError, match="no stable-baselines3 model file"):
+    with pytest.raises(ValueError, match="no model at"):
         SB3Policy(env, str(tmp_path / "absent.zip"))
-    with pytest.raises(ValueError, match="model file"):
-        controllers.make("sb3:" + str(tmp_path / "absent.zip"), env)
+    with pytest.raises(ValueError, match="no model at"):
+        controllers.make("sb3:" + str(tmp_path), env)  # a folder with no model
     broken = tmp_path / "broken.zip"
     broken.write_bytes(b"not a zip archive")
     with pytest.raises(ValueError, match="cannot read"):
-        controllers.make("sb3:" + str(broken), env)
+        controllers.make("sb3:" + str(broken), env, trust=True)
+    (tmp_path / "training.json").write_text(
+        json.dumps({"env_id": ENV_ID, "env_kwargs": ENV_KWARGS})
+    )
+    (tmp_path / DESCRIPTION_FILE).write_text('{"algo": "dqn", "policy": "MlpPolicy"}')
+    with pytest.raises(ValueError, match="algo 'dqn'"):
+        controllers.make("sb3:" + str(tmp_path), env)
     env.close()
 
 
