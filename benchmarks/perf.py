@@ -22,8 +22,8 @@ from tqdm import tqdm
 import pkm_gym  # noqa: F401  (registers the envs, sets the GL default)
 from pkm_gym import controllers
 from pkm_gym.atomic_files import write_text_atomic
-from pkm_gym.model_view import view_sensor
 from pkm_gym.rendering import open_renderer, scene_option, set_render_quality
+from pkm_gym.sensor import Sensor
 
 PUMA = "pkm_gym/Puma560EyeToHand-v0"
 # A case runs ``steps`` units and returns seconds per timed part (usually one: "step").
@@ -73,7 +73,7 @@ def _env_runner(env: gym.Env, actions: list[np.ndarray] | None = None) -> Runner
 
 def bare_loop() -> Runner:
     """Set qpos, mj_kinematics, project the four marker sites (the sensor's numpy path)."""
-    sensor = view_sensor("puma560", "eye_to_hand", (640, 480))
+    sensor = Sensor.for_view("puma560", "eye_to_hand", (640, 480))
     model = sensor.model
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)

@@ -9,12 +9,8 @@ from pathlib import Path
 
 import mujoco
 
-from pkm_gym.mjcf_builder import compile_model
+from pkm_gym.mjcf_builder import SOURCE_MJCF_DIR, compile_model
 from pkm_gym.robots import get_robot, get_style
-
-# The wheel carries assets/mjcf as pkm_gym/_assets/mjcf (see pyproject.toml); a source
-# checkout (editable install) has them beside the package.
-SOURCE_MJCF_DIR = Path(__file__).resolve().parent.parent / "assets" / "mjcf"
 
 
 def mjcf_dir() -> Path:

@@ -72,6 +72,10 @@ CAPSULE = mujoco.mjtGeom.mjGEOM_CAPSULE
 CYLINDER = mujoco.mjtGeom.mjGEOM_CYLINDER
 BOX = mujoco.mjtGeom.mjGEOM_BOX
 
+# The committed models in a source checkout; the wheel carries them as
+# pkm_gym/_assets/mjcf (see pyproject.toml).
+SOURCE_MJCF_DIR = Path(__file__).resolve().parent.parent / "assets" / "mjcf"
+
 
 def _num(x: float) -> float:
     """``x`` rounded to 1e-12, then to 12 significant digits (and -0 made 0)."""
@@ -442,8 +446,6 @@ def write_models(directory: Path) -> list[Path]:
 
 def main() -> None:
     """Regenerate the committed models: ``python -m pkm_gym.mjcf_builder [DIR]``."""
-    from pkm_gym.assets import SOURCE_MJCF_DIR
-
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument("directory", nargs="?", type=Path, default=SOURCE_MJCF_DIR)
     args = parser.parse_args()

@@ -9,13 +9,12 @@ import cv2
 import mujoco
 import numpy as np
 
-from pkm_gym.assets import load_model
 from pkm_gym.features import detect_markers
 from pkm_gym.kinematics import check_q
-from pkm_gym.registry import EYE_IN_HAND, MARKERS, get_view
+from pkm_gym.registry import EYE_IN_HAND, MARKERS
 from pkm_gym.rendering import open_renderer, render_frame, set_render_quality
 from pkm_gym.robots import get_robot
-from pkm_gym.sensor import Sensor, tracked_points
+from pkm_gym.sensor import Sensor
 from pkm_gym.tasks import sample_viewed_configuration
 
 # Display poses (deg) for the fixed camera: arm raised, wrist bent toward the camera.
@@ -25,15 +24,6 @@ DISPLAY_POSES_DEG = {
 }
 #: Older camera names, still accepted: the MJCF camera of each view.
 CAMERA_ALIASES = {"fixed_cam": "eye_to_hand", "wrist_cam": "eye_in_hand"}
-
-
-def view_sensor(robot_name: str, view_name: str, size: tuple[int, int]) -> Sensor:
-    """The sensor of a view (``eye_to_hand`` or ``eye_in_hand``; the MJCF camera names
-    ``fixed_cam``/``wrist_cam`` also work) tracking all four markers or landmarks."""
-    view = get_view(CAMERA_ALIASES.get(view_name, view_name))
-    robot = get_robot(robot_name)
-    model = load_model(robot.name)
-    return Sensor(robot, model, view, tracked_points(view, 4), size)
 
 
 def render_model_view(
@@ -55,7 +45,7 @@ def render_model_view(
     width, height = size
     if width < 16 or height < 16:
         raise ValueError(f"image size must be at least 16x16, got {width}x{height}")
-    sensor = view_sensor(robot.name, camera, size)
+    sensor = Sensor.for_view(robot.name, CAMERA_ALIASES.get(camera, camera), size)
     model, camera = sensor.model, sensor.camera_name
     sites, hidden = sensor.points.sites, sensor.points.hidden_groups
     if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:

@@ -16,11 +16,13 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from pkm_gym.assets import load_model
 from pkm_gym.camera import MUJOCO_TO_OPTICAL_AXES, PinholeCamera, focal_from_fovy
 from pkm_gym.features import Detection, detect_markers, track_markers
 from pkm_gym.kinematics import Robot, forward_kinematics, geometric_jacobian, point_jacobian
 from pkm_gym.mjcf_builder import GROUP_FAR_LANDMARK, GROUP_LANDMARKS, GROUP_MARKERS
-from pkm_gym.registry import EYE_TO_HAND, MARKER_COLOURS, View
+from pkm_gym.registry import EYE_TO_HAND, MARKER_COLOURS, View, get_view
+from pkm_gym.robots import get_robot
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,14 @@ class Sensor:
         self.colours = MARKER_COLOURS[: points.count]
         self.fixed_camera: PinholeCamera | None = None
         self._fixed_view: tuple[np.ndarray, np.ndarray] | None = None
+
+    @classmethod
+    def for_view(cls, robot_name: str, view_name: str, image_size: tuple[int, int]) -> Sensor:
+        """The sensor of a view (``eye_to_hand`` or ``eye_in_hand``) of a registered
+        robot's model, tracking all four markers or board landmarks."""
+        view = get_view(view_name)
+        robot = get_robot(robot_name)
+        return cls(robot, load_model(robot.name), view, tracked_points(view, 4), image_size)
 
     # ----- camera ------------------------------------------------------------------------
     def fix_camera(self, data: mujoco.MjData) -> None:

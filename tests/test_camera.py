@@ -9,8 +9,9 @@ import pytest
 
 from pkm_gym.camera import PinholeCamera, euler_zxz, focal_from_fovy
 from pkm_gym.features import detect_markers
-from pkm_gym.model_view import view_sensor
+from pkm_gym.model_view import CAMERA_ALIASES
 from pkm_gym.rendering import open_renderer, render_frame, set_render_quality
+from pkm_gym.sensor import Sensor
 from pkm_gym.tasks import sample_viewed_configuration
 
 
@@ -105,7 +106,7 @@ def test_interaction_matrix_matches_finite_differences() -> None:
 @pytest.mark.parametrize("camera", ["fixed_cam", "wrist_cam"])
 def test_projection_lands_on_detected_centroid(robot, model_and_data, camera) -> None:
     model, data = model_and_data
-    sensor = view_sensor(robot.name, camera, (640, 480))
+    sensor = Sensor.for_view(robot.name, CAMERA_ALIASES[camera], (640, 480))
     sites, hidden = sensor.points.sites, sensor.points.hidden_groups
     rng = np.random.default_rng(6)
     errors, detected, total = [], 0, 0

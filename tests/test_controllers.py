@@ -299,16 +299,17 @@ def test_overdetermined_reexploration_is_opt_in() -> None:
 def test_local_minimum_triggers_the_gain_boost() -> None:
     env = make_env(PUMA_E2H, n_joints=2, n_markers=1)
     pkm = controllers.make("pkm", env, explore_progress=False)
-    phases: list[str] = []
+    phases: list[tuple[str, float]] = []
     run_episode(
         env,
         pkm,
         options={"q_init": LIMIT_TRAP_START, "q_goal": CREASE_GOAL},
-        on_step=lambda controller, action, info: phases.append(controller.phase),
+        on_step=lambda controller, action, info: phases.append((controller.phase, controller.gain)),
     )
     assert "local minimum: gain boost" in [event for _, event in pkm.events]
-    assert "boost" in phases
-    assert pkm.diagnostics["gain"] == pkm.nominal_gain or pkm.phase == "boost"
+    boosted = [gain for phase, gain in phases if phase == "boost"]
+    assert boosted and min(boosted) > pkm.nominal_gain
+    assert all(gain == pkm.nominal_gain for phase, gain in phases if phase == "servo")
 
 
 def test_pkm_converges_on_noisy_image_features() -> None:

@@ -121,15 +121,18 @@ def test_eye_in_hand_cross_sections_are_hyperbolas_of_an_open_surface(figures) -
 def test_eye_in_hand_view_fraction_is_reported_as_it_is(figures) -> None:
     _, checks = figures
     check = next(c for c in checks if "inside_fraction" in c.values)
-    assert 0.0 < check.values["inside_fraction"] <= 1.0
-    assert check.holds == (check.values["inside_fraction"] == 1.0)
+    # Measured: the far landmark leaves the wrist camera's view over part of the quarter
+    # revolution the report shows, and the check says so.
+    assert 0.0 < check.values["inside_fraction"] < 1.0
+    assert not check.holds
 
 
 def test_local_2dof_positioning_succeeds(figures) -> None:
     _, checks = figures
     local = _values(checks, "Figure 3.2", "success_rate", index=0)
     assert local["success_rate"] >= 0.9
-    assert 0.0 <= _values(checks, "Figure 3.2", "success_rate", index=1)["success_rate"] <= 1.0
+    full_range = _values(checks, "Figure 3.2", "success_rate", index=1)["success_rate"]
+    assert full_range < local["success_rate"]  # from anywhere in the ranges: harder
 
 
 def test_six_dof_sequences_reach_their_goals(figures) -> None:

@@ -1,0 +1,87 @@
+"""The import contract: layers, highest first; no module imports a layer above its own,
+and the modules sharing a layer do not import each other. (The repository folders
+``controllers/`` and ``benchmarks/`` are the packages ``pkm_gym.controllers`` and
+``pkm_gym.benchmarks``.)"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FOLDERS = {
+    "pkm_gym": "pkm_gym",
+    "controllers": "pkm_gym.controllers",
+    "benchmarks": "pkm_gym.benchmarks",
+}
+LAYERS = (
+    ("pkm_gym.cli",),
+    ("pkm_gym.benchmarks",),
+    ("pkm_gym.controllers",),
+    ("pkm_gym.envs", "pkm_gym.model_view"),
+    ("pkm_gym.tasks",),
+    ("pkm_gym.sensor",),
+    ("pkm_gym.features", "pkm_gym.overlay", "pkm_gym.video", "pkm_gym.assets"),
+    ("pkm_gym.mjcf_builder", "pkm_gym.rendering", "pkm_gym.camera"),
+    ("pkm_gym.registry",),
+    ("pkm_gym.robots",),
+    ("pkm_gym.kinematics", "pkm_gym.atomic_files"),
+)
+
+
+def _modules() -> dict[str, Path]:
+    modules = {}
+    for folder, package in FOLDERS.items():
+        for path in (ROOT / folder).rglob("*.py"):
+            parts = path.relative_to(ROOT / folder).with_suffix("").parts
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            name = ".".join((package, *parts))
+            if folder == "pkm_gym" and name.startswith(
+                ("pkm_gym.controllers", "pkm_gym.benchmarks")
+            ):
+                continue
+            modules[name] = path
+    return modules
+
+
+def _imports(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+            names.update(f"{node.module}.{alias.name}" for alias in node.names)
+    return {name for name in names if name.startswith("pkm_gym")}
+
+
+def _slot(module: str) -> tuple[int, str] | None:
+    for index, layer in enumerate(LAYERS):
+        for member in layer:
+            if module == member or module.startswith(member + "."):
+                return index, member
+    return None
+
+
+def test_every_module_has_a_layer() -> None:
+    unplaced = [m for m in _modules() if m != "pkm_gym" and _slot(m) is None]
+    assert not unplaced, f"put these modules in a layer of tests/test_layers.py: {unplaced}"
+
+
+def test_nothing_imports_upward_or_sideways() -> None:
+    broken = []
+    for module, path in _modules().items():
+        own = _slot(module)
+        for target in _imports(path):
+            other = _slot(target)
+            if own is None or other is None:
+                continue
+            if other[0] < own[0] or (other[0] == own[0] and other[1] != own[1]):
+                broken.append(f"{module} imports {target}")
+    assert not broken, "\n".join(sorted(broken))
+
+
+def test_package_root_imports_only_the_lowest_layers() -> None:
+    imported = _imports(ROOT / "pkm_gym" / "__init__.py")
+    assert all(_slot(name)[0] >= 7 for name in imported), imported
