@@ -1,122 +1,207 @@
-"""The benchmark harness: every controller on every seeded task of a suite, in a process
-pool, with the same results for any number of workers."""
+"""The benchmark harness: every controller on every seeded task of a list of suites,
+each episode appended to ``episodes.jsonl`` as it finishes, in-process, in a local
+process pool or on Ray, with the same records for any number of workers and either
+backend. Episodes already recorded are skipped (resume); Ctrl-C or SIGTERM stops the
+workers and keeps every finished record."""
 
 from __future__ import annotations
 
-import json
 import os
 import platform
+import signal
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict
-from multiprocessing import get_context
+from collections.abc import Iterator
+from contextlib import AbstractContextManager, contextmanager
+from dataclasses import dataclass
 from pathlib import Path
+from types import TracebackType
 from typing import Any
 
-import gymnasium as gym
-from pkm_gym.benchmarks.episode import make_controller, run_episode
+from pkm_gym.benchmarks.episode import make_controller
+from pkm_gym.benchmarks.jobs import Job, JobRunner, plan_jobs
+from pkm_gym.benchmarks.records import (
+    RecordWriter,
+    ordered,
+    read_records,
+    record_key,
+    write_records,
+)
 from pkm_gym.benchmarks.suites import Suite
 from tqdm import tqdm
 
-from pkm_gym.atomic_files import write_text_atomic
-
-Job = tuple[int, str, int]  # (suite index, controller spec, seed)
-
-_SUITES: list[Suite] = []
-_ENVS: dict[int, gym.Env] = {}
-_CONTROLLERS: dict[tuple[int, str], Any] = {}
+BACKENDS = ("local", "ray")
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
-def _init_worker(suites: list[Suite]) -> None:
-    global _SUITES
-    _SUITES = suites
-    _ENVS.clear()
-    _CONTROLLERS.clear()
+class Stopped(KeyboardInterrupt):
+    """The run was stopped by signal ``signum`` (a KeyboardInterrupt: ``except
+    Exception`` lets it through)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
 
 
-def _run_job(job: Job) -> dict[str, Any]:
-    index, spec, seed = job
-    suite = _SUITES[index]
-    if index not in _ENVS:
-        _ENVS[index] = suite.make_env()
-    env = _ENVS[index]
-    if (index, spec) not in _CONTROLLERS:
-        _CONTROLLERS[index, spec] = make_controller(spec, env)
-    record = run_episode(env, _CONTROLLERS[index, spec], seed, keep_tangents=seed == suite.seeds[0])
-    return {
-        "env": suite.env_id,
-        "env_kwargs": suite.env_kwargs,
-        "suite": suite.label,
-        "controller": spec,
-        "seed": seed,
-        **record,
-    }
+@dataclass(frozen=True)
+class RunResult:
+    """What a run did: jobs planned, already recorded (skipped), run now; wall time (s);
+    the signal that stopped it, if one did."""
+
+    planned: int
+    recovered: int
+    ran: int
+    wall_s: float
+    stopped_by: int | None = None
+
+    @property
+    def recorded(self) -> int:
+        return self.recovered + self.ran
 
 
-def check_controllers(suites: list[Suite], specs: list[str]) -> None:
+def check_controllers(suites: list[Suite]) -> None:
     """Build each controller once on each suite's env so that a bad name, parameter or
     model file fails before any episode runs."""
     for suite in suites:
         env = suite.make_env()
-        for spec in [*specs, *suite.extra_controllers]:
+        for spec in suite.specs:
             make_controller(spec, env)
         env.close()
 
 
-def run_benchmark(
-    suites: list[Suite],
-    specs: list[str],
-    workers: int | None = None,
-    progress: bool = True,
-) -> list[dict[str, Any]]:
-    """Episode records for every (suite, controller, seed), in that order; each suite
-    also runs its own ``extra_controllers``."""
-    check_controllers(suites, specs)
-    jobs: list[Job] = [
-        (index, spec, seed)
-        for index, suite in enumerate(suites)
-        for spec in [*specs, *suite.extra_controllers]
-        for seed in suite.seeds
-    ]
-    workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
-    bar = tqdm(total=len(jobs), desc="episodes", unit="ep", disable=not progress)
-    records: list[dict[str, Any]] = []
+def check_recorded(records: list[dict[str, Any]], suites: list[Suite], path: Path) -> None:
+    """ValueError if a record of one of ``suites`` (by name) was made with another env
+    or other kwargs: resuming would mix two task families under one name."""
+    by_name = {suite.name: suite for suite in suites}
+    for record in records:
+        suite = by_name.get(record["suite"])
+        if suite and (record["env"], record["env_kwargs"]) != (suite.env_id, suite.env_kwargs):
+            raise ValueError(
+                f"{path} holds suite {suite.name!r} as {record['env']} "
+                f"{record['env_kwargs']}, not {suite.env_id} {suite.env_kwargs}; "
+                "resume with the same suites, or write to another folder"
+            )
+
+
+@contextmanager
+def _stop_on_signals() -> Iterator[None]:
+    """SIGINT and SIGTERM raise ``Stopped`` (once: the clean-up that follows is not cut
+    short by a second one); the previous handlers come back afterwards."""
+
+    def stop(signum: int, frame: Any) -> None:
+        for number in STOP_SIGNALS:
+            signal.signal(number, signal.SIG_IGN)
+        raise Stopped(signum)
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {number: signal.signal(number, stop) for number in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+class _InProcess:
+    """The one-worker backend: jobs run here, one after another."""
+
+    def __init__(self, suites: list[Suite]) -> None:
+        self.runner = JobRunner(suites)
+
+    def __enter__(self) -> _InProcess:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.runner.close()
+
+    def results(self, jobs: list[Job]) -> Iterator[dict[str, Any]]:
+        return map(self.runner, jobs)
+
+
+def _backend(
+    suites: list[Suite], workers: int, backend: str, address: str | None
+) -> AbstractContextManager[Any]:
+    if backend == "ray":
+        from pkm_gym.benchmarks.ray_backend import RayBackend
+
+        return RayBackend(suites, address)
+    if backend != "local":
+        raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
     if workers == 1:
-        _init_worker(suites)
-        for job in jobs:
-            records.append(_run_job(job))
-            bar.update()
-    else:
-        # spawn: no GL context or MuJoCo state is inherited by the workers
-        with ProcessPoolExecutor(
-            workers, mp_context=get_context("spawn"), initializer=_init_worker, initargs=(suites,)
-        ) as pool:
-            for record in pool.map(_run_job, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
-                records.append(record)
-                bar.update()
-    bar.close()
-    return records
+        return _InProcess(suites)
+    from pkm_gym.benchmarks.local_pool import LocalPool
+
+    return LocalPool(suites, workers)
 
 
-def write_episodes(records: list[dict[str, Any]], path: Path) -> None:
-    write_text_atomic(path, "".join(json.dumps(record) + "\n" for record in records))
+@dataclass(frozen=True)
+class Plan:
+    """The jobs of ``suites`` and those of them not yet recorded in ``path``."""
+
+    suites: list[Suite]
+    path: Path
+    jobs: list[Job]
+    todo: list[Job]
+
+
+def plan_run(suites: list[Suite], path: Path) -> Plan:
+    """The jobs of ``suites`` left to run after those recorded in ``path`` (an
+    ``episodes.jsonl``), checked against ``suites`` (``check_recorded``)."""
+    jobs = plan_jobs(suites)
+    recorded = read_records(path)
+    check_recorded(recorded, suites, path)
+    done = {record_key(record) for record in recorded}
+    return Plan(suites, path, jobs, [job for job in jobs if job not in done])
+
+
+def run_plan(
+    plan: Plan,
+    workers: int | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    progress: bool = True,
+) -> RunResult:
+    """Run the jobs left in ``plan``, appending each record to its file as the episode
+    finishes; a run that completes leaves the file in job order (suite, controller,
+    seed). ``workers`` (default: cores) is for the local backend; Ray runs on its
+    cluster's CPUs."""
+    start = time.perf_counter()
+    ran, stopped_by = 0, None
+    if plan.todo:
+        workers = max(1, min(workers or os.cpu_count() or 1, len(plan.todo)))
+        with RecordWriter(plan.path) as writer, _stop_on_signals():
+            try:
+                with _backend(plan.suites, workers, backend, address) as runner:
+                    bar = tqdm(
+                        total=len(plan.jobs),
+                        initial=len(plan.jobs) - len(plan.todo),
+                        unit="ep",
+                        disable=not progress,
+                    )
+                    try:
+                        for record in runner.results(plan.todo):
+                            writer.append(record)
+                            ran += 1
+                            bar.set_description(record["suite"], refresh=False)
+                            bar.update()
+                    finally:
+                        bar.close()
+            except Stopped as stop:
+                stopped_by = stop.signum
+        if stopped_by is None:
+            write_records(plan.path, ordered(read_records(plan.path), plan.jobs))
+    recovered = len(plan.jobs) - len(plan.todo)
+    return RunResult(len(plan.jobs), recovered, ran, time.perf_counter() - start, stopped_by)
 
 
 def machine_description() -> str:
     return f"{platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, " + (
         f"{platform.system()} {platform.release()}, Python {platform.python_version()}"
     )
-
-
-def write_run_info(
-    path: Path, suites: list[Suite], specs: list[str], workers: int, wall_s: float
-) -> None:
-    info = {
-        "suites": [asdict(suite) | {"label": suite.label} for suite in suites],
-        "controllers": specs,
-        "workers": workers,
-        "wall_s": wall_s,
-        "machine": machine_description(),
-        "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
-    }
-    write_text_atomic(path, json.dumps(info, indent=2) + "\n")

@@ -40,6 +40,15 @@ def _groups(records: list[dict[str, Any]]) -> dict[tuple[str, str], list[dict[st
     return groups
 
 
+def _statistic(
+    reduce: Callable[[list[float]], Any], episodes: list[dict[str, Any]], key: str
+) -> float | None:
+    """``reduce`` over the episodes' ``key``, those without one (a crashed worker's)
+    left out; None if none has one."""
+    values = [e[key] for e in episodes if e[key] is not None]
+    return float(reduce(values)) if values else None
+
+
 def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per (suite, controller), in first-seen order. Iteration statistics are
     over the successful episodes (failed ones run to the step limit or stop early)."""
@@ -56,10 +65,10 @@ def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "success_rate": len(solved) / len(episodes),
                 "median_iterations": float(np.median(solved)) if solved else None,
                 "p90_iterations": float(np.percentile(solved, 90)) if solved else None,
-                "median_final_px": float(np.median([e["final_px"] for e in episodes])),
-                "median_joint_path_rad": float(np.median([e["joint_path_rad"] for e in episodes])),
+                "median_final_px": _statistic(np.median, episodes, "final_px"),
+                "median_joint_path_rad": _statistic(np.median, episodes, "joint_path_rad"),
                 "median_jacobian_cosine": float(np.median(cosines)) if cosines else None,
-                "wall_ms_per_step": float(np.mean([e["wall_ms_per_step"] for e in episodes])),
+                "wall_ms_per_step": _statistic(np.mean, episodes, "wall_ms_per_step"),
                 "failures": ", ".join(f"{k} {v}" for k, v in sorted(failures.items())),
             }
         )
@@ -150,6 +159,9 @@ def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
     episode that has ended keeps its final error."""
 
     def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: str, name: str) -> None:
+        episodes = [e for e in episodes if e["errors_px"]]  # a crashed worker's has none
+        if not episodes:
+            return
         length = max(len(e["errors_px"]) for e in episodes)
         padded = np.array(
             [
@@ -262,14 +274,26 @@ def save_figure(figure: plt.Figure, path: Path) -> None:
         plt.close(figure)
 
 
+#: What ``write_report`` writes.
+REPORT_FILES = (
+    "summary.csv",
+    "summary.md",
+    "error_vs_iteration.png",
+    "success_vs_budget.png",
+    "jacobian_tracking.png",
+)
+
+
 def write_report(records: list[dict[str, Any]], out_dir: Path) -> list[dict[str, Any]]:
-    """summary.csv, summary.md and the plots into ``out_dir``; returns the rows."""
+    """summary.csv, summary.md and the plots (``REPORT_FILES``) into ``out_dir``;
+    returns the rows."""
     rows = summarise(records)
-    write_text_atomic(out_dir / "summary.csv", summary_csv(rows))
-    write_text_atomic(out_dir / "summary.md", summary_markdown(rows))
-    plot_error_vs_iteration(records, out_dir / "error_vs_iteration.png")
-    plot_success_vs_budget(records, out_dir / "success_vs_budget.png")
+    summary_csv_name, summary_md_name, errors_png, success_png, tangents_png = REPORT_FILES
+    write_text_atomic(out_dir / summary_csv_name, summary_csv(rows))
+    write_text_atomic(out_dir / summary_md_name, summary_markdown(rows))
+    plot_error_vs_iteration(records, out_dir / errors_png)
+    plot_success_vs_budget(records, out_dir / success_png)
     record = tangent_record(records)
     if record is not None:
-        plot_tangents(record, out_dir / "jacobian_tracking.png")
+        plot_tangents(record, out_dir / tangents_png)
     return rows

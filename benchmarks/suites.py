@@ -1,45 +1,59 @@
-"""Task suites: an env id, its kwargs and an explicit list of seeds. Seeds make every
-episode reproducible bit for bit (``env.reset(seed=s)``)."""
+"""Task suites: an env id, its kwargs, an explicit list of seeds and the controllers to
+run, under a unique name. Seeds make every episode reproducible bit for bit
+(``env.reset(seed=s)``). The shipped suites are TOML files in ``suite_files/``."""
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-from pkm_gym.controllers.shipped_models import shipped_models
 
 import pkm_gym  # noqa: F401  (registers the env ids)
 
 # Tasks within 1 rad per joint of the goal: local visual servoing, what these
-# controllers are for. With goals and starts drawn over the whole joint ranges even the
-# exact-Jacobian oracle solves under half of the 6-joint tasks in 200 steps, so those
-# suites would rank nothing; the report's 2-DOF examples keep their full ranges.
+# controllers are for (the shipped suites set it in their TOML files).
 LOCAL_TASKS = {"goal_radius": 1.0}
+
+SUITE_FILES = Path(__file__).parent / "suite_files"
 
 
 @dataclass(frozen=True)
 class Suite:
-    """One task family: ``env_id`` made with ``env_kwargs``, run on ``seeds``."""
+    """One task family: ``env_id`` made with ``env_kwargs``, run on ``seeds`` with
+    ``controllers`` and its own ``extra_controllers``; ``name`` (default: the label)
+    keys its records."""
 
     env_id: str
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     seeds: tuple[int, ...] = tuple(range(10))
-    #: Controllers run on this suite only (learned policies trained for its env).
+    #: Controllers run on this suite only (learned policies trained for its env); they
+    #: stay when the command line replaces ``controllers``.
     extra_controllers: tuple[str, ...] = ()
+    name: str = ""
+    controllers: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            object.__setattr__(self, "name", self.label)
 
     @property
     def label(self) -> str:
-        """Short name, e.g. ``Puma560EyeToHand 6j image``."""
+        """Short name from the env and kwargs, e.g. ``Puma560EyeToHand 6j image``."""
         name = self.env_id.split("/")[-1].removesuffix("-v0")
         kwargs = dict(self.env_kwargs)
         parts = [name, f"{kwargs.pop('n_joints', 6)}j"]
         if kwargs.pop("features", "model") == "image":
             parts.append("image")
-        kwargs.pop("goal_radius", None)
         parts += [f"{key}={value}" for key, value in sorted(kwargs.items())]
         return " ".join(parts)
+
+    @property
+    def specs(self) -> tuple[str, ...]:
+        """Every controller run on this suite: ``controllers``, then its extra ones."""
+        return (*self.controllers, *self.extra_controllers)
 
     def make_env(self, **extra: Any) -> gym.Env:
         """The env, with privileged info on unless the kwargs say otherwise: the harness
@@ -64,60 +78,50 @@ def parse_seeds(text: str) -> tuple[int, ...]:
     return tuple(seeds)
 
 
-def ad_hoc_suite(env_id: str, env_kwargs_json: str, seeds: str) -> Suite:
-    """A suite from command-line text, with a clear error for unknown ids or bad JSON."""
+def format_seeds(seeds: tuple[int, ...]) -> str:
+    """The shortest ``parse_seeds`` text for ``seeds``: ``(0, 1, 2, 7)`` -> ``"0-2,7"``."""
+    runs: list[list[int]] = []
+    for seed in seeds:
+        if runs and seed == runs[-1][-1] + 1:
+            runs[-1].append(seed)
+        else:
+            runs.append([seed])
+    return ",".join(str(r[0]) if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in runs)
+
+
+def check_env_id(env_id: str) -> None:
+    """ValueError naming the pkm-gym ids unless ``env_id`` is registered."""
     if env_id not in gym.registry:
         known = ", ".join(sorted(k for k in gym.registry if k.startswith("pkm_gym/")))
         raise ValueError(f"unknown env {env_id!r}; pkm-gym ids: {known}")
+
+
+def ad_hoc_suite(
+    env_id: str, env_kwargs_json: str, seeds: str, controllers: tuple[str, ...] = ()
+) -> Suite:
+    """A suite from command-line text, with a clear error for unknown ids or bad JSON."""
+    check_env_id(env_id)
     try:
         kwargs = json.loads(env_kwargs_json) if env_kwargs_json else {}
     except json.JSONDecodeError as error:
         raise ValueError(f"--env-kwargs is not valid JSON: {error}") from error
     if not isinstance(kwargs, dict):
         raise ValueError("--env-kwargs must be a JSON object")
-    return Suite(env_id, kwargs, parse_seeds(seeds))
+    return Suite(env_id, kwargs, parse_seeds(seeds), controllers=controllers)
 
 
-def _ids(*names: str) -> list[str]:
-    return [f"pkm_gym/{name}-v0" for name in names]
+def shipped_suites() -> dict[str, Path]:
+    """Name -> TOML file of every shipped suite file (``smoke``, ``default``)."""
+    return {path.stem: path for path in sorted(SUITE_FILES.glob("*.toml"))}
 
 
-def _shipped(*names: str) -> tuple[str, ...]:
-    """``sb3:NAME`` for those of ``names`` that are shipped."""
-    return tuple(f"sb3:{name}" for name in names if name in shipped_models())
+def get_suite(name_or_path: str) -> list[Suite]:
+    """The suites of a shipped suite file by name, or of a TOML file by path."""
+    from pkm_gym.benchmarks.suite_toml import load_suites
 
-
-ALL_IDS = _ids("Puma560EyeToHand", "Puma560EyeInHand", "Js10EyeToHand", "Js10EyeInHand")
-HUNDRED = tuple(range(100))
-
-PUMA_3J_POLICIES = _shipped("puma560_eye_to_hand_3j_sac", "puma560_eye_to_hand_3j_ppo")
-PUMA_6J_POLICIES = _shipped("puma560_eye_to_hand_6j_sac")
-
-
-def _local(env_id: str, n_joints: int) -> Suite:
-    extra = {(ALL_IDS[0], 3): PUMA_3J_POLICIES, (ALL_IDS[0], 6): PUMA_6J_POLICIES}
-    kwargs = {"n_joints": n_joints, **LOCAL_TASKS}
-    return Suite(env_id, kwargs, HUNDRED, extra.get((env_id, n_joints), ()))
-
-
-SUITES: dict[str, list[Suite]] = {
-    # CI: a few easy 3-joint tasks, model features, and the shipped 3-joint policies.
-    "smoke": [
-        Suite(ALL_IDS[0], {"n_joints": 3, "goal_radius": 0.3}, tuple(range(4)), PUMA_3J_POLICIES),
-    ],
-    # Every env with 3 and 6 joints, image features (slower: every step renders) on the
-    # 6-joint PUMA, and the report's two 2-DOF examples (Table 2.1 arm with the fixed
-    # camera and the hand origin as the point; the far landmark seen from the wrist).
-    "default": [
-        *(_local(env_id, n) for env_id in ALL_IDS for n in (3, 6)),
-        Suite(ALL_IDS[0], {"n_joints": 6, "features": "image", **LOCAL_TASKS}, tuple(range(20))),
-        Suite(ALL_IDS[0], {"n_joints": 2, "n_markers": 1}, HUNDRED),
-        Suite(ALL_IDS[1], {"n_joints": 2, "n_markers": 1, "landmarks": "far"}, HUNDRED),
-    ],
-}
-
-
-def get_suite(name: str) -> list[Suite]:
-    if name not in SUITES:
-        raise ValueError(f"unknown suite {name!r}; valid: {', '.join(SUITES)}")
-    return SUITES[name]
+    shipped = shipped_suites()
+    if name_or_path in shipped:
+        return load_suites(shipped[name_or_path])
+    if name_or_path.endswith(".toml") or Path(name_or_path).is_file():
+        return load_suites(Path(name_or_path))
+    raise ValueError(f"unknown suite {name_or_path!r}; valid: {', '.join(shipped)} or a FILE.toml")

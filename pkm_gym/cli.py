@@ -42,38 +42,106 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _suites(args: argparse.Namespace) -> list:
+def _suites(args: argparse.Namespace, resume: Path | None) -> list:
+    """The suites named on the command line, or those of the run being resumed; with
+    ``--controllers`` replacing each suite's common controllers."""
+    from dataclasses import replace
+
+    from pkm_gym.benchmarks.episode import split_controller_list
+    from pkm_gym.benchmarks.run_folder import run_suites
     from pkm_gym.benchmarks.suites import ad_hoc_suite, get_suite
 
-    if (args.suite is None) == (args.env is None):
-        raise ValueError("give either --suite NAME or --env ID (with --seeds)")
+    if args.suite is not None and args.env is not None:
+        raise ValueError("give either --suite NAME or --env ID (with --seeds), not both")
+    if args.env is None and (args.env_kwargs or args.seeds):
+        raise ValueError("--env-kwargs and --seeds go with --env, not --suite")
     if args.suite is not None:
-        if args.env_kwargs or args.seeds:
-            raise ValueError("--env-kwargs and --seeds go with --env, not --suite")
-        return get_suite(args.suite)
-    return [ad_hoc_suite(args.env, args.env_kwargs or "", args.seeds or "0-9")]
+        suites = get_suite(args.suite)
+    elif args.env is not None:
+        default = tuple(split_controller_list(DEFAULT_CONTROLLERS))
+        suites = [ad_hoc_suite(args.env, args.env_kwargs, args.seeds or "0-9", default)]
+    elif resume is not None:
+        suites = run_suites(resume)
+    else:
+        raise ValueError("give --suite NAME, --env ID (with --seeds) or --resume DIR")
+    if args.controllers is None:
+        return suites
+    specs = tuple(split_controller_list(args.controllers))
+    if not specs:
+        raise ValueError("--controllers is empty")
+    return [replace(suite, controllers=specs) for suite in suites]
+
+
+def _bench_folder(args: argparse.Namespace, default: Path | None) -> tuple[Path, bool]:
+    """The run folder and whether to resume it: ``--resume DIR``, or ``--out DIR`` (or
+    the preferences' folder) with a bare ``--resume``."""
+    resume = args.resume if isinstance(args.resume, Path) else None
+    if resume is not None and args.out is not None and args.out != resume:
+        raise ValueError("--out and --resume name different folders")
+    folder = resume or args.out or default
+    if folder is None:
+        raise ValueError("give --out DIR (or out in the [bench] table of pkm-gym.toml)")
+    return folder, args.resume is not None
 
 
 def _bench(args: argparse.Namespace) -> int:
-    import time
+    import shlex
+    import signal
 
-    from pkm_gym.benchmarks.episode import split_controller_list
-    from pkm_gym.benchmarks.harness import run_benchmark, write_episodes, write_run_info
+    from pkm_gym.benchmarks.harness import BACKENDS
+    from pkm_gym.benchmarks.preferences import load_preferences
+    from pkm_gym.benchmarks.session import bench
+
+    preferences = load_preferences(args.config)
+    folder, resume = _bench_folder(args, preferences.out)
+    backend = args.backend or preferences.backend or "local"
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    address = args.address or preferences.address
+    if address is not None and backend != "ray":
+        raise ValueError("--address goes with --backend ray")
+    if backend == "ray":
+        from pkm_gym.benchmarks.ray_backend import import_ray
+
+        import_ray()
+    suites = _suites(args, folder if resume else None)
+    result = bench(
+        folder,
+        suites,
+        resume=resume,
+        force=args.force,
+        workers=args.workers or preferences.workers,
+        backend=backend,
+        address=address,
+        progress=not args.quiet,
+    )
+    if result.stopped_by is not None:
+        print(
+            f"stopped by {signal.Signals(result.stopped_by).name}: {result.recorded} of "
+            f"{result.planned} episodes recorded in {folder}; resume with: "
+            f"pkm-gym bench --resume {shlex.quote(str(folder))}",
+            file=sys.stderr,
+        )
+        return 128 + result.stopped_by
+    print((folder / "summary.md").read_text(), end="")
+    recovered = f" ({result.recovered} recorded before)" if result.recovered else ""
+    print(f"{result.ran} episodes in {result.wall_s:.0f} s{recovered}; wrote {folder}")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from pkm_gym.benchmarks.records import EPISODES, read_records
     from pkm_gym.benchmarks.report import write_report
 
-    suites = _suites(args)
-    specs = split_controller_list(args.controllers)
-    if not specs:
-        raise ValueError("--controllers is empty")
-    args.out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    records = run_benchmark(suites, specs, args.workers, progress=not args.quiet)
-    wall_s = time.perf_counter() - start
-    write_episodes(records, args.out / "episodes.jsonl")
-    write_report(records, args.out)
-    write_run_info(args.out / "run.json", suites, specs, args.workers or 0, wall_s)
-    print((args.out / "summary.md").read_text(), end="")
-    print(f"{len(records)} episodes in {wall_s:.0f} s; wrote {args.out}")
+    path = args.folder / EPISODES
+    if not path.is_file():
+        raise ValueError(f"{args.folder} holds no {EPISODES}")
+    records = read_records(path)
+    if not records:
+        raise ValueError(f"{path} holds no records yet")
+    write_report(records, args.folder)
+    print((args.folder / "summary.md").read_text(), end="")
+    print(f"{len(records)} episodes; wrote the report in {args.folder}")
     return 0
 
 
@@ -180,20 +248,50 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(handler=_demo)
 
     bench = commands.add_parser(
-        "bench", help="score controllers on seeded tasks: table, plots, episodes.jsonl"
+        "bench",
+        help="score controllers on seeded tasks: table, plots, episodes.jsonl",
+        description="Score controllers on seeded tasks. Each episode is appended to "
+        "DIR/episodes.jsonl as it finishes; Ctrl-C keeps what finished (resume with "
+        "--resume DIR). Defaults for --workers, --out, --backend and --address come from "
+        "the [bench] table of pkm-gym.toml in the working directory, or of --config FILE.",
     )
-    bench.add_argument("--suite", help="a named suite: smoke, default")
+    bench.add_argument("--suite", help="a shipped suite (smoke, default) or a FILE.toml of suites")
     _add_env_arguments(bench, seeds=True)
     bench.add_argument(
         "--controllers",
-        default=DEFAULT_CONTROLLERS,
+        default=None,
         help="comma-separated: pkm, broyden, ibvs-exact, ibvs-goal, sb3:PATH_OR_NAME, "
-        f"with parameters as pkm[law=gradient,gain=0.5] (default {DEFAULT_CONTROLLERS})",
+        "with parameters as pkm[law=gradient,gain=0.5]; replaces each suite's list "
+        f"(default: the suite file's; with --env, {DEFAULT_CONTROLLERS})",
     )
-    bench.add_argument("--out", type=Path, required=True, help="output folder")
-    bench.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    bench.add_argument("--out", type=Path, default=None, help="output folder (new or empty)")
+    again = bench.add_mutually_exclusive_group()
+    again.add_argument(
+        "--resume",
+        type=Path,
+        nargs="?",
+        const=True,
+        metavar="DIR",
+        help="finish the run in DIR (or in --out): run only the episodes it lacks "
+        "(with its own suites unless --suite or --env is given)",
+    )
+    again.add_argument("--force", action="store_true", help="replace the previous run in --out")
+    bench.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    bench.add_argument(
+        "--backend", choices=("local", "ray"), default=None, help="local (default) or ray"
+    )
+    bench.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray)")
+    bench.add_argument(
+        "--config", type=Path, default=None, help="preferences file (default: ./pkm-gym.toml)"
+    )
     bench.add_argument("--quiet", action="store_true", help="no progress bar")
     bench.set_defaults(handler=_bench)
+
+    report = commands.add_parser(
+        "report", help="summary and plots of a bench folder from its episodes.jsonl"
+    )
+    report.add_argument("folder", type=Path, help="a pkm-gym bench output folder")
+    report.set_defaults(handler=_report)
 
     train = commands.add_parser("train", help="train a stable-baselines3 policy on an env")
     train.add_argument("--algo", choices=("sac", "ppo"), required=True)

@@ -9,8 +9,9 @@ import cv2
 import pytest
 from conftest import decode_video
 from pkm_gym.benchmarks.episode import parse_controller, split_controller_list
-from pkm_gym.benchmarks.harness import run_benchmark
-from pkm_gym.benchmarks.suites import SUITES, Suite, ad_hoc_suite, parse_seeds
+from pkm_gym.benchmarks.records import EPISODES, TIMING_FIELDS, read_records
+from pkm_gym.benchmarks.session import bench
+from pkm_gym.benchmarks.suites import Suite, ad_hoc_suite, get_suite, parse_seeds
 from pkm_gym.benchmarks.video_episode import record_video
 
 from pkm_gym.cli import main
@@ -29,7 +30,12 @@ EPISODE_KEYS = {
     "errors_px",
     "jacobian_cosines",
 }
-SMALL = Suite("pkm_gym/Puma560EyeToHand-v0", {"n_joints": 3, "goal_radius": 0.5}, (0, 1, 2))
+SMALL = Suite(
+    "pkm_gym/Puma560EyeToHand-v0",
+    {"n_joints": 3, "goal_radius": 0.5},
+    (0, 1, 2),
+    controllers=("pkm", "ibvs-goal"),
+)
 
 
 def test_controller_specs_parse() -> None:
@@ -58,15 +64,15 @@ def test_seeds_and_ad_hoc_suites_parse() -> None:
         ad_hoc_suite("pkm_gym/Puma560EyeToHand-v0", "{n_joints: 3}", "0")
 
 
-def test_one_and_two_workers_give_the_same_episodes() -> None:
-    specs = ["pkm", "ibvs-goal"]
-    one = run_benchmark([SMALL], specs, workers=1, progress=False)
-    two = run_benchmark([SMALL], specs, workers=2, progress=False)
-    for record in one + two:
-        record.pop("wall_ms_per_step")
-    assert one == two
-    assert [(r["controller"], r["seed"]) for r in one] == [
-        (spec, seed) for spec in specs for seed in SMALL.seeds
+def test_one_and_two_workers_give_the_same_episodes(tmp_path) -> None:
+    runs = []
+    for workers in (1, 2):
+        bench(tmp_path / str(workers), [SMALL], workers=workers, progress=False)
+        records = read_records(tmp_path / str(workers) / EPISODES)
+        runs.append([{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in records])
+    assert runs[0] == runs[1]
+    assert [(r["suite"], r["controller"], r["seed"]) for r in runs[0]] == [
+        (SMALL.name, spec, seed) for spec in SMALL.controllers for seed in SMALL.seeds
     ]
 
 
@@ -82,7 +88,7 @@ def test_smoke_suite_from_the_command_line(tmp_path, capsys) -> None:
     with open(out / "summary.csv") as file:
         rows = list(csv.DictReader(file))
     expected = split_controller_list("pkm,pkm[law=gradient],broyden,ibvs-exact,ibvs-goal")
-    expected += list(SUITES["smoke"][0].extra_controllers)
+    expected += list(get_suite("smoke")[0].extra_controllers)
     assert [row["controller"] for row in rows] == expected
     episodes = {c: [r for r in records if r["controller"] == c] for c in expected}
     for row in rows:
