@@ -173,16 +173,16 @@ def test_explicit_task_and_success_terminates() -> None:
     assert batch.shape == (3,) and np.allclose(batch, 0.0)
 
 
-def test_render_shows_ghost_and_overlay(tmp_path) -> None:
+def test_render_overlay_draws_on_the_frame_and_close_frees_gl(tmp_path) -> None:
     env = gym.make("pkm_gym/Puma560EyeToHand-v0", render_mode="rgb_array").unwrapped
     env.reset(seed=2)
-    with_ghost = env.render()
+    with_overlay = env.render()
     env.render_overlay = False
     plain = env.render()
-    assert with_ghost.shape == (480, 640, 3)
-    assert np.abs(with_ghost.astype(int) - plain).sum() > 0
+    assert with_overlay.shape == (480, 640, 3)
+    assert np.abs(with_overlay.astype(int) - plain).sum() > 0
     env.close()
-    assert env._renderer is None
+    assert env.frames._renderer is None
 
 
 @pytest.mark.parametrize("env_id", IDS)

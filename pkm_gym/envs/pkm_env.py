@@ -162,10 +162,6 @@ class PKMEnv(gym.Env, EzPickle):
     def _feature_frame(self, data: mujoco.MjData) -> np.ndarray:
         return self.frames.feature_frame(data)
 
-    @property
-    def _renderer(self) -> mujoco.Renderer | None:
-        return self.frames._renderer
-
     def feature_jacobian(self, q: np.ndarray | None = None) -> np.ndarray:
         """Privileged: exact Jacobian (2k, n_joints), px/rad, of the model features with
         respect to the controlled joints at ``q`` (rad, all joints; default: the
