@@ -161,7 +161,7 @@ def test_pkm_controller_acts_within_the_action_space(env_id: str) -> None:
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_pkm_solves_easy_three_joint_tasks(env_id: str) -> None:
-    env = gym.make(env_id, n_joints=3, goal_radius=0.3)
+    env = gym.make(env_id, n_joints=3, start_within_rad=0.3)
     controller = controllers.make("pkm", env)
     results = []
     for seed in range(3):
