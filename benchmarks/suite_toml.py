@@ -70,7 +70,10 @@ def _specs(value: Any, where: str) -> tuple[str, ...]:
 
 def _seeds(value: Any, where: str) -> tuple[int, ...]:
     if isinstance(value, str):
-        return parse_seeds(value)
+        try:
+            return parse_seeds(value)
+        except ValueError as error:
+            raise ValueError(f"{where}: {error}") from None
     if (
         isinstance(value, list)
         and value
@@ -91,7 +94,10 @@ def _suite(table: Any, common: tuple[str, ...], where: str) -> Suite:
     for key in ("env", "seeds"):
         if key not in table:
             raise ValueError(f"{where}: missing key {key!r}")
-    check_env_id(table["env"])
+    try:
+        check_env_id(table["env"])
+    except ValueError as error:
+        raise ValueError(f"{where}: {error}") from None
     kwargs = table.get("env_kwargs", {})
     if not isinstance(kwargs, dict):
         raise ValueError(f"{where}: env_kwargs must be a table")

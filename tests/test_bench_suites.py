@@ -1,0 +1,157 @@
+"""Suites as TOML: the shipped files are the suites the harness always ran, a file
+round-trips through the writer, and bad files say what is wrong where; preferences
+from pkm-gym.toml."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from pkm_gym.benchmarks.preferences import load_preferences
+from pkm_gym.benchmarks.suite_toml import dumps_suites, loads_suites
+from pkm_gym.benchmarks.suites import Suite, format_seeds, get_suite, parse_seeds, shipped_suites
+
+COMMON = ("pkm", "pkm[law=gradient]", "broyden", "ibvs-exact", "ibvs-goal")
+PUMA = "pkm_gym/Puma560EyeToHand-v0"
+SUITE = """
+[[suite]]
+name = "a"
+env = "pkm_gym/Puma560EyeToHand-v0"
+env_kwargs = { n_joints = 3 }
+seeds = "0-2"
+controllers = ["pkm"]
+"""
+
+
+def _policies(*names: str) -> tuple[str, ...]:
+    return tuple(f"sb3:puma560_eye_to_hand_{name}" for name in names)
+
+
+def test_shipped_suites_are_the_benchmarks_suites() -> None:
+    assert set(shipped_suites()) == {"smoke", "default"}
+    (smoke,) = get_suite("smoke")
+    assert (smoke.env_id, smoke.env_kwargs, smoke.seeds) == (
+        PUMA,
+        {"n_joints": 3, "goal_radius": 0.3},
+        (0, 1, 2, 3),
+    )
+    assert smoke.specs == (*COMMON, *_policies("3j_sac", "3j_ppo"))
+    expected = [
+        (f"pkm_gym/{arm}-v0", {"n_joints": n, "goal_radius": 1.0}, range(100))
+        for arm in ("Puma560EyeToHand", "Puma560EyeInHand", "Js10EyeToHand", "Js10EyeInHand")
+        for n in (3, 6)
+    ] + [
+        (PUMA, {"n_joints": 6, "features": "image", "goal_radius": 1.0}, range(20)),
+        (PUMA, {"n_joints": 2, "n_markers": 1}, range(100)),
+        (
+            "pkm_gym/Puma560EyeInHand-v0",
+            {"n_joints": 2, "n_markers": 1, "landmarks": "far"},
+            range(100),
+        ),
+    ]
+    default = get_suite("default")
+    assert [(s.env_id, s.env_kwargs, s.seeds) for s in default] == [
+        (env, kwargs, tuple(seeds)) for env, kwargs, seeds in expected
+    ]
+    assert all(suite.controllers == COMMON for suite in default)
+    assert [s.extra_controllers for s in default[:3]] == [
+        _policies("3j_sac", "3j_ppo"),
+        _policies("6j_sac"),
+        (),
+    ]
+    assert all(not suite.extra_controllers for suite in default[2:])
+    names = [suite.name for suite in default]
+    assert names[0] == "Puma560EyeToHand 3j" and names[8] == "Puma560EyeToHand 6j image"
+    assert len(set(names + [smoke.name])) == len(default) + 1  # no name shared
+
+
+def test_suites_round_trip_through_toml() -> None:
+    odd = Suite(
+        PUMA,
+        {
+            "n_joints": 3,
+            "image_size": [320, 240],
+            "noise_px": 1e-05,
+            "note": 'say "hi"',
+            "privileged_info": False,
+        },
+        (0, 1, 2, 7, 9, 10),
+        ("sb3:some.zip",),
+        name="odd one: ü",
+        controllers=("pkm[law=gradient,gain=0.5]", "broyden"),
+    )
+    for suites in (get_suite("default"), get_suite("smoke"), [odd]):
+        assert loads_suites(dumps_suites(suites)) == suites
+
+
+def test_seeds_and_controllers_in_their_forms() -> None:
+    text = """
+controllers = [{ name = "pkm", law = "gradient", gain = 0.5, reexplore = false }, "broyden"]
+[[suite]]
+name = "listed"
+env = "pkm_gym/Puma560EyeToHand-v0"
+seeds = [4, 2, 9]
+[[suite]]
+name = "own"
+env = "pkm_gym/Puma560EyeToHand-v0"
+seeds = "3"
+controllers = ["ibvs-goal"]
+extra_controllers = [{ name = "ibvs-exact" }]
+"""
+    listed, own = loads_suites(text)
+    assert listed.seeds == (4, 2, 9) and own.seeds == (3,)
+    assert listed.specs == ("pkm[law=gradient,gain=0.5,reexplore=false]", "broyden")
+    assert own.specs == ("ibvs-goal", "ibvs-exact")
+    assert format_seeds(parse_seeds("0-3,7,9-10")) == "0-3,7,9-10"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (SUITE + SUITE, "unique; repeated: ['a']"),
+        (SUITE.replace("seeds", "seed"), "suite 1 ('a'): unknown key 'seed'; valid: name, env"),
+        ("colour = 1\n" + SUITE, "unknown key 'colour'; valid: controllers, suite"),
+        (SUITE.replace('name = "a"', ""), "suite 1: every suite needs a name"),
+        (SUITE.replace("Puma560", "Nope"), "unknown env 'pkm_gym/NopeEyeToHand-v0'"),
+        (SUITE.replace('"0-2"', "[1, -2]"), "seeds are a range text"),
+        (SUITE.replace('"0-2"', '"0-x"'), "seeds must look like 0-99"),
+        (SUITE.replace('controllers = ["pkm"]', ""), "no controllers"),
+        ("controllers = []", "no suites"),
+        ("[[suite]\n", "not valid TOML"),
+    ],
+)
+def test_bad_suite_files_name_the_problem(text: str, message: str) -> None:
+    with pytest.raises(ValueError) as error:
+        loads_suites(text, "mine.toml")
+    assert message in str(error.value) and str(error.value).startswith("mine.toml")
+
+
+def test_unknown_suite_names_the_valid_ones(tmp_path) -> None:
+    with pytest.raises(ValueError, match="valid: default, smoke or a FILE.toml"):
+        get_suite("nightly")
+    path = tmp_path / "nightly.toml"
+    path.write_text(SUITE)
+    assert [suite.name for suite in get_suite(str(path))] == ["a"]
+
+
+def test_preferences_from_the_working_directory_or_a_file(tmp_path) -> None:
+    assert load_preferences(cwd=tmp_path).workers is None  # no file: no preferences
+    (tmp_path / "pkm-gym.toml").write_text(
+        '[bench]\nworkers = 3\nout = "runs/latest"\nbackend = "ray"\naddress = "auto"\n'
+    )
+    found = load_preferences(cwd=tmp_path)
+    assert (found.workers, found.out, found.backend, found.address) == (
+        3,
+        tmp_path / "runs/latest",
+        "ray",
+        "auto",
+    )
+    other = tmp_path / "elsewhere.toml"
+    other.write_text("[bench]\nthreads = 2\n")
+    with pytest.raises(ValueError, match=r"\[bench\]: unknown key 'threads'; valid: workers"):
+        load_preferences(other)
+    other.write_text('[bench]\nworkers = "two"\n')
+    with pytest.raises(ValueError, match="workers must be an integer"):
+        load_preferences(other)
+    with pytest.raises(ValueError, match="no such file"):
+        load_preferences(Path(tmp_path / "missing.toml"))
