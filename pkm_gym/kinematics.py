@@ -77,11 +77,11 @@ def dh_transform(a: float, alpha: float, d: float, beta: float | np.ndarray) -> 
     return link
 
 
-def check_q(robot: Robot, q: np.ndarray | list[float]) -> np.ndarray:
-    """``q`` as a float array of shape (n,), or (N, n) for a batch of arms, n =
-    ``robot.n_joints``; ValueError on a wrong shape or a non-finite entry."""
+def check_q(robot: Robot, q: np.ndarray | list[float], batch: bool = False) -> np.ndarray:
+    """``q`` as a float array of shape (n,), or with ``batch`` also (N, n) for a batch of
+    arms, n = ``robot.n_joints``; ValueError on a wrong shape or a non-finite entry."""
     q = np.asarray(q, dtype=float)
-    if q.ndim not in (1, 2) or q.shape[-1] != robot.n_joints:
+    if q.ndim not in ((1, 2) if batch else (1,)) or q.shape[-1] != robot.n_joints:
         raise ValueError(
             f"{robot.name} needs q of shape ({robot.n_joints},) or (N, {robot.n_joints}), "
             f"got shape {q.shape}"
@@ -94,7 +94,7 @@ def check_q(robot: Robot, q: np.ndarray | list[float]) -> np.ndarray:
 def forward_kinematics(robot: Robot, q: np.ndarray | list[float]) -> np.ndarray:
     """Poses of DH frames 0..n in frame 0: array (n+1, 4, 4), entry i is ``A_{0,i}(q)``;
     for a batch q (N, n), an array (N, n+1, 4, 4)."""
-    q = check_q(robot, q)
+    q = check_q(robot, q, batch=True)
     frames = np.empty((*q.shape[:-1], robot.n_joints + 1, 4, 4))
     frames[..., 0, :, :] = np.eye(4)
     for i, link in enumerate(robot.links):
@@ -109,7 +109,7 @@ def point_jacobian(
 ) -> np.ndarray:
     """Jacobian (3, n) of a point fixed in frame n (coordinates ``point_in_hand``, m) with
     respect to q, expressed in frame 0: column i is ``Z_{i-1} x (p - O_{i-1})``, m/rad."""
-    frames = forward_kinematics(robot, q)
+    frames = forward_kinematics(robot, check_q(robot, q))
     p = frames[-1, :3, :3] @ np.asarray(point_in_hand, dtype=float) + frames[-1, :3, 3]
     axes = frames[:-1, :3, 2]
     origins = frames[:-1, :3, 3]
@@ -119,7 +119,7 @@ def point_jacobian(
 def geometric_jacobian(robot: Robot, q: np.ndarray | list[float]) -> np.ndarray:
     """Geometric Jacobian (6, n) of frame n in frame 0: rows 0-2 the linear velocity of
     O_n (m/rad), rows 3-5 the angular velocity (rad/rad), as Corke's ``jacob0``."""
-    frames = forward_kinematics(robot, q)
+    frames = forward_kinematics(robot, check_q(robot, q))
     axes = frames[:-1, :3, 2]
     origins = frames[:-1, :3, 3]
     linear = np.cross(axes, frames[-1, :3, 3] - origins).T

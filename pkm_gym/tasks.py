@@ -304,12 +304,14 @@ def draw_task(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Initial and goal configurations (rad, all joints): those given in ``options``
     (``q_init``, ``q_goal``; checked by ``given_configuration``), the rest seeded."""
-    if "q_goal" in options:
-        q_goal = given_configuration(spec, sensor, scratch, "q_goal", options["q_goal"])
-    elif "q_init" in options:
-        q_goal = sample_goal(spec, sensor, data, rng)
-    else:
+    given = {
+        name: given_configuration(spec, sensor, scratch, name, options[name])
+        for name in ("q_goal", "q_init")
+        if name in options
+    }
+    if not given:
         return sample_task(spec, sensor, data, rng, start_within_rad)
-    if "q_init" in options:
-        return given_configuration(spec, sensor, scratch, "q_init", options["q_init"]), q_goal
+    q_goal = given["q_goal"] if "q_goal" in given else sample_goal(spec, sensor, data, rng)
+    if "q_init" in given:
+        return given["q_init"], q_goal
     return sample_start(spec, sensor, data, rng, q_goal, start_within_rad), q_goal

@@ -82,13 +82,29 @@ def test_unknown_robot_names_known_ones() -> None:
 
 @pytest.mark.parametrize(
     "q",
-    [np.zeros(5), np.zeros(7), np.zeros((2, 6)), [0, 0, np.nan, 0, 0, 0], [0, np.inf, 0, 0, 0, 0]],
+    [
+        np.zeros(5),
+        np.zeros(7),
+        np.zeros((2, 2, 6)),
+        [0, 0, np.nan, 0, 0, 0],
+        [0, np.inf, 0, 0, 0, 0],
+    ],
 )
 def test_bad_q_raises(q) -> None:
     with pytest.raises(ValueError):
         forward_kinematics(PUMA560, q)
     with pytest.raises(ValueError):
         geometric_jacobian(PUMA560, q)
+
+
+def test_batched_forward_kinematics_is_the_per_arm_chain(robot) -> None:
+    q = random_configurations(robot, 50, seed=4)
+    batch = forward_kinematics(robot, q)
+    assert batch.shape == (50, robot.n_joints + 1, 4, 4)
+    for qi, frames in zip(q, batch, strict=True):
+        np.testing.assert_array_equal(frames, forward_kinematics(robot, qi))
+    with pytest.raises(ValueError):
+        geometric_jacobian(robot, q)  # Jacobians are per arm
 
 
 def test_joint_ranges_follow_the_sources() -> None:

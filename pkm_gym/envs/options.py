@@ -105,9 +105,11 @@ class EnvOptions:
             return cls(**kwargs)
         except ValidationError as error:
             first = error.errors()[0]
-            name = ".".join(str(part) for part in first["loc"]) or "options"
-            value = kwargs.get(str(first["loc"][0]), first.get("input")) if first["loc"] else None
-            raise ValueError(f"{name}={value!r} is not valid: {first['msg']}") from None
+            if not first["loc"]:  # a cross-check of __post_init__: its own message
+                raise ValueError(str(first["ctx"]["error"])) from None
+            name = str(first["loc"][0])
+            reason = first["msg"].removeprefix("Value error, ")
+            raise ValueError(f"{name}={kwargs[name]!r} is not valid: {reason}") from None
 
 
 def _refuse(name: str, value: Any, allowed: str) -> None:

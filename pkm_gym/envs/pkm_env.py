@@ -226,7 +226,9 @@ class PKMEnv(gym.Env, EzPickle):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """New task: initial and goal configurations, seeded, or from ``options``
-        (``q_init``, ``q_goal``, rad; ValueError when infeasible)."""
+        (``q_init``, ``q_goal``, rad; ValueError when infeasible, after which ``step``
+        refuses to run until a reset succeeds)."""
+        self._needs_reset = True
         super().reset(seed=seed)
         options = options or {}
         unknown = set(options) - {"q_init", "q_goal"}
