@@ -62,11 +62,13 @@ LANDMARKS_ON_BOARD = (
 # base along y0, here at shoulder height.
 FAR_LANDMARK_DISTANCE = 10.0
 
-# Every number given to the spec is rounded to 1e-12 and to 12 significant digits, and
-# the XML is written with 12 significant digits, so that the files are stable across
-# platforms and a model compiled in memory equals the one read from its file.
+# Every number given to the spec is rounded to 1e-12 and to 12 significant digits, so
+# that the files are stable across platforms. The XML is written with 17 significant
+# digits, a lossless round trip of float64: a model read from its file equals the one
+# compiled in memory bit for bit (12 digits left the camera quaternions 4e-13 apart).
 DECIMALS = 12
-XML_DIGITS = 12
+SIGNIFICANT_DIGITS = 12
+XML_DIGITS = 17
 
 CAPSULE = mujoco.mjtGeom.mjGEOM_CAPSULE
 CYLINDER = mujoco.mjtGeom.mjGEOM_CYLINDER
@@ -79,7 +81,7 @@ SOURCE_MJCF_DIR = Path(__file__).resolve().parent.parent / "assets" / "mjcf"
 
 def _num(x: float) -> float:
     """``x`` rounded to 1e-12, then to 12 significant digits (and -0 made 0)."""
-    return float(f"{round(float(x), DECIMALS) + 0.0:.{XML_DIGITS}g}")
+    return float(f"{round(float(x), DECIMALS) + 0.0:.{SIGNIFICANT_DIGITS}g}")
 
 
 def _vec(values: np.ndarray | tuple[float, ...]) -> list[float]:
@@ -428,7 +430,7 @@ def _xml_digits(digits: int) -> Iterator[None]:
 
 
 def build_mjcf(robot: Robot, style: ArmStyle) -> str:
-    """The scene of ``robot`` as MJCF text (``MjSpec.to_xml``, 12 significant digits)."""
+    """The scene of ``robot`` as MJCF text (``MjSpec.to_xml``, ``XML_DIGITS`` digits)."""
     with _xml_digits(XML_DIGITS):
         return build_spec(robot, style).to_xml()
 

@@ -7,12 +7,12 @@
 
   <option integrator="implicitfast"/>
 
-  <statistic extent="2" center="0 0 0.43"/>
+  <statistic extent="2" center="0 0 0.42999999999999999"/>
 
   <visual>
     <global offwidth="1920" offheight="1440"/>
     <quality shadowsize="2048"/>
-    <headlight ambient="0.25 0.25 0.25" diffuse="0.34999999404 0.34999999404 0.34999999404"/>
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.34999999403953552 0.34999999403953552 0.34999999403953552"/>
     <map zfar="15"/>
   </visual>
 
@@ -21,13 +21,13 @@
   </default>
 
   <asset>
-    <texture type="2d" colorspace="auto" name="grid" builtin="checker" rgb1="0.42 0.43 0.45" rgb2="0.36 0.37 0.39" width="512" height="512"/>
-    <texture type="skybox" colorspace="auto" name="sky" builtin="gradient" rgb1="0.55 0.6 0.66" rgb2="0.12 0.13 0.16" width="256" height="1536"/>
+    <texture type="2d" colorspace="auto" name="grid" builtin="checker" rgb1="0.41999999999999998 0.42999999999999999 0.45000000000000001" rgb2="0.35999999999999999 0.37 0.39000000000000001" width="512" height="512"/>
+    <texture type="skybox" colorspace="auto" name="sky" builtin="gradient" rgb1="0.55000000000000004 0.59999999999999998 0.66000000000000003" rgb2="0.12 0.13 0.16" width="256" height="1536"/>
     <material name="floor" texture="grid" texrepeat="8 8"/>
-    <material name="arm" specular="0.300000011921" rgba="0.899999976158 0.879999995232 0.819999992847 1"/>
-    <material name="accent" specular="0.20000000298" rgba="0.219999998808 0.219999998808 0.239999994636 1"/>
-    <material name="steel" rgba="0.550000011921 0.560000002384 0.579999983311 1"/>
-    <material name="board" specular="0" rgba="0.930000007153 0.930000007153 0.930000007153 1"/>
+    <material name="arm" specular="0.30000001192092896" rgba="0.89999997615814209 0.87999999523162842 0.81999999284744263 1"/>
+    <material name="accent" specular="0.20000000298023224" rgba="0.2199999988079071 0.2199999988079071 0.23999999463558197 1"/>
+    <material name="steel" rgba="0.55000001192092896 0.56000000238418579 0.57999998331069946 1"/>
+    <material name="board" specular="0" rgba="0.93000000715255737 0.93000000715255737 0.93000000715255737 1"/>
     <material name="mark_red" emission="1" specular="0" shininess="0" rgba="1 0 0 1"/>
     <material name="mark_green" emission="1" specular="0" shininess="0" rgba="0 1 0 1"/>
     <material name="mark_blue" emission="1" specular="0" shininess="0" rgba="0 0 1 1"/>
@@ -35,66 +35,66 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="4 4 0.1" type="plane" group="1" material="floor"/>
-    <geom name="pedestal" size="0.19 0.085" pos="0 0 0.085" quat="0 1 0 0" type="cylinder" group="1" material="accent"/>
-    <geom name="base_plate" size="0.38 0.01" pos="0 0 0.01" quat="0 1 0 0" type="cylinder" group="1" material="accent"/>
-    <site name="landmark_far" size="0.1" pos="0 10 0.43" group="4" material="mark_red"/>
-    <camera name="fixed_cam" quat="0.784866198949 0.502555588814 0.195485927646 0.305300150658" pos="2.5 -2.3 2.1"/>
-    <camera name="scene_cam" quat="0.46781177893 0.29954331621 0.448386740961 0.700267999939" pos="3.00693594468 1.22182787957 1.95"/>
-    <light name="key" pos="1.5 -1 4" dir="-0.282216260515 0.188144173677 -0.940720868384" diffuse="0.600000023842 0.600000023842 0.600000023842"/>
-    <light name="fill" castshadow="false" pos="-2 2 3" dir="0.408248290464 -0.408248290464 -0.816496580928" diffuse="0.25 0.25 0.25"/>
-    <body name="landmark_board" pos="0.8 0.2 0">
-      <geom size="0.16 0.16 0.003" pos="0 0 0.003" type="box" group="3" material="board"/>
-      <geom size="0.004 0.039" pos="0 0 0.045" quat="0 1 0 0" type="cylinder" group="3" material="steel"/>
-      <site name="landmark0" size="0.018" pos="0.08 0 0.024" group="3" material="mark_red"/>
-      <site name="landmark1" size="0.018" pos="-0.04 0.069282032303 0.024" group="3" material="mark_green"/>
-      <site name="landmark2" size="0.018" pos="-0.04 -0.069282032303 0.024" group="3" material="mark_blue"/>
-      <site name="landmark3" size="0.018" pos="0 0 0.084" group="3" material="mark_yellow"/>
+    <geom name="floor" size="4 4 0.10000000000000001" type="plane" group="1" material="floor"/>
+    <geom name="pedestal" size="0.19 0.085000000000000006" pos="0 0 0.085000000000000006" quat="6.123233995736766e-17 1 0 0" type="cylinder" group="1" material="accent"/>
+    <geom name="base_plate" size="0.38 0.01" pos="0 0 0.01" quat="6.123233995736766e-17 1 0 0" type="cylinder" group="1" material="accent"/>
+    <site name="landmark_far" size="0.10000000000000001" pos="0 10 0.42999999999999999" group="4" material="mark_red"/>
+    <camera name="fixed_cam" quat="0.78486619894874721 0.50255558881407503 0.19548592764557371 0.3053001506583865" pos="2.5 -2.2999999999999998 2.1000000000000001"/>
+    <camera name="scene_cam" quat="0.46781177893019232 0.2995433162101992 0.44838674096082703 0.70026799993894739" pos="3.0069359446799999 1.2218278795699999 1.95"/>
+    <light name="key" pos="1.5 -1 4" dir="-0.2822162605150792 0.18814417367671948 -0.94072086838359736" diffuse="0.60000002384185791 0.60000002384185791 0.60000002384185791"/>
+    <light name="fill" castshadow="false" pos="-2 2 3" dir="0.40824829046386307 -0.40824829046386307 -0.81649658092772615" diffuse="0.25 0.25 0.25"/>
+    <body name="landmark_board" pos="0.80000000000000004 0.20000000000000001 0">
+      <geom size="0.16 0.16 0.0030000000000000001" pos="0 0 0.0030000000000000001" type="box" group="3" material="board"/>
+      <geom size="0.0040000000000000001 0.039" pos="0 0 0.045000000000000005" quat="6.123233995736766e-17 1 0 0" type="cylinder" group="3" material="steel"/>
+      <site name="landmark0" size="0.017999999999999999" pos="0.080000000000000002 0 0.024" group="3" material="mark_red"/>
+      <site name="landmark1" size="0.017999999999999999" pos="-0.040000000000000001 0.069282032302999993 0.024" group="3" material="mark_green"/>
+      <site name="landmark2" size="0.017999999999999999" pos="-0.040000000000000001 -0.069282032302999993 0.024" group="3" material="mark_blue"/>
+      <site name="landmark3" size="0.017999999999999999" pos="0 0 0.084000000000000005" group="3" material="mark_yellow"/>
     </body>
-    <body name="base" pos="0 0 0.43">
+    <body name="base" pos="0 0 0.42999999999999999">
       <site name="frame0" size="0.01" group="5" rgba="1 1 1 0"/>
-      <body name="link1" pos="0.1 0 0" quat="0.707106781187 -0.707106781187 0 0" gravcomp="1">
-        <joint name="joint1" range="-2.79252680319 2.79252680319" armature="0.78" damping="200" pos="-0.1 0 0" axis="0 -1 0"/>
-        <geom size="0.17 0.16" pos="-0.1 0.1 0" quat="0.707106781187 -0.707106781187 0 0" type="cylinder" material="accent"/>
-        <geom size="0.08 0.05" pos="-0.05 0 0" quat="0.707106781187 0 -0.707106781187 0" type="capsule" material="arm"/>
+      <body name="link1" pos="0.10000000000000001 0 0" quat="0.70710678118654746 -0.70710678118654746 0 0" gravcomp="1">
+        <joint name="joint1" range="-2.7925268031899999 2.7925268031899999" armature="0.78000000000000003" damping="200" pos="-0.10000000000000001 0 0" axis="0 -1 0"/>
+        <geom size="0.17000000000000001 0.16" pos="-0.10000000000000001 0.10000000000000001 0" quat="0.70710678118654757 -0.70710678118654746 0 0" type="cylinder" material="accent"/>
+        <geom size="0.080000000000000002 0.050000000000000003" pos="-0.050000000000000003 0 0" quat="0.70710678118654757 0 -0.70710678118654746 0" type="capsule" material="arm"/>
         <site name="frame1" size="0.01" group="5" rgba="1 1 1 0"/>
-        <body name="link2" pos="0.65 0 0" gravcomp="1">
-          <joint name="joint2" range="-3.40339204139 0.872664625997" armature="2.32" damping="400" pos="-0.65 0 0"/>
-          <geom size="0.11 0.13" pos="-0.65 0 0" quat="0 1 0 0" type="cylinder" material="arm"/>
-          <geom size="0.08 0.325" pos="-0.325 0 0" quat="0.707106781187 0 -0.707106781187 0" type="capsule" material="arm"/>
+        <body name="link2" pos="0.65000000000000002 0 0" gravcomp="1">
+          <joint name="joint2" range="-3.4033920413900001 0.87266462599700001" armature="2.3199999999999998" damping="400" pos="-0.65000000000000002 0 0"/>
+          <geom size="0.11 0.13" pos="-0.65000000000000002 0 0" quat="6.123233995736766e-17 1 0 0" type="cylinder" material="arm"/>
+          <geom size="0.080000000000000002 0.32500000000000001" pos="-0.32500000000000001 0 0" quat="0.70710678118654757 0 -0.70710678118654746 0" type="capsule" material="arm"/>
           <site name="frame2" size="0.01" group="5" rgba="1 1 1 0"/>
-          <body name="link3" quat="0.707106781187 0.707106781187 0 0" gravcomp="1">
-            <joint name="joint3" range="-0.829031394697 3.97062404829" armature="0.58" damping="100" axis="0 1 0"/>
-            <geom size="0.085 0.11" quat="0.707106781187 0.707106781187 0 0" type="cylinder" material="arm"/>
+          <body name="link3" quat="0.70710678118654746 0.70710678118654746 0 0" gravcomp="1">
+            <joint name="joint3" range="-0.82903139469700005 3.9706240482899999" armature="0.57999999999999996" damping="100" axis="0 1 0"/>
+            <geom size="0.085000000000000006 0.11" quat="0.70710678118654757 0.70710678118654746 0 -0" type="cylinder" material="arm"/>
             <site name="frame3" size="0.01" group="5" rgba="1 1 1 0"/>
-            <body name="link4" pos="0 0 0.6" quat="0.707106781187 -0.707106781187 0 0" gravcomp="1">
-              <joint name="joint4" range="-4.71238898038 4.71238898038" armature="0.19" damping="12" pos="0 0.6 0" axis="0 -1 0"/>
-              <geom size="0.065 0.08" pos="0 0.52 0" quat="0.707106781187 -0.707106781187 0 0" type="cylinder" material="arm"/>
-              <geom size="0.048 0.3" pos="0 0.3 0" quat="0.707106781187 -0.707106781187 0 0" type="capsule" material="arm"/>
+            <body name="link4" pos="0 0 0.59999999999999998" quat="0.70710678118654746 -0.70710678118654746 0 0" gravcomp="1">
+              <joint name="joint4" range="-4.7123889803800001 4.7123889803800001" armature="0.19" damping="12" pos="0 0.59999999999999998 0" axis="0 -1 0"/>
+              <geom size="0.065000000000000002 0.079999999999999988" pos="0 0.52000000000000002 0" quat="0.70710678118654757 -0.70710678118654746 0 0" type="cylinder" material="arm"/>
+              <geom size="0.048000000000000001 0.29999999999999999" pos="0 0.29999999999999999 0" quat="0.70710678118654757 -0.70710678118654746 0 0" type="capsule" material="arm"/>
               <site name="frame4" size="0.01" group="5" rgba="1 1 1 0"/>
-              <body name="link5" quat="0.707106781187 0.707106781187 0 0" gravcomp="1">
-                <joint name="joint5" range="-2.53072741539 2.53072741539" armature="0.17" damping="12" axis="0 1 0"/>
-                <geom size="0.045 0.05" quat="0.707106781187 0.707106781187 0 0" type="cylinder" material="accent"/>
+              <body name="link5" quat="0.70710678118654746 0.70710678118654746 0 0" gravcomp="1">
+                <joint name="joint5" range="-2.5307274153899999 2.5307274153899999" armature="0.17000000000000001" damping="12" axis="0 1 0"/>
+                <geom size="0.044999999999999998 0.050000000000000003" quat="0.70710678118654757 0.70710678118654746 0 -0" type="cylinder" material="accent"/>
                 <site name="frame5" size="0.01" group="5" rgba="1 1 1 0"/>
                 <body name="link6" pos="0 0 0.125" gravcomp="1">
-                  <joint name="joint6" range="-6.28318530718 6.28318530718" armature="0.19" damping="12" pos="0 0 -0.125"/>
-                  <geom size="0.035 0.01" pos="0 0 -0.115" quat="0 1 0 0" type="cylinder" material="arm"/>
-                  <geom size="0.03 0.0625" pos="0 0 -0.0625" quat="0 1 0 0" type="capsule" material="arm"/>
-                  <geom size="0.035 0.05 0.012" pos="0 0 0.02" type="box" material="accent"/>
-                  <geom size="0.012 0.007 0.03" pos="0 0.028 0.06" type="box" material="steel"/>
-                  <geom size="0.012 0.007 0.03" pos="0 -0.028 0.06" type="box" material="steel"/>
-                  <geom size="0.008 0.035" pos="0 0 0.065" quat="0 1 0 0" type="cylinder" material="steel"/>
+                  <joint name="joint6" range="-6.2831853071800001 6.2831853071800001" armature="0.19" damping="12" pos="0 0 -0.125"/>
+                  <geom size="0.035000000000000003 0.010000000000000002" pos="0 0 -0.11499999999999999" quat="6.123233995736766e-17 1 0 0" type="cylinder" material="arm"/>
+                  <geom size="0.029999999999999999 0.0625" pos="0 0 -0.0625" quat="6.123233995736766e-17 1 0 0" type="capsule" material="arm"/>
+                  <geom size="0.035000000000000003 0.050000000000000003 0.012" pos="0 0 0.02" type="box" material="accent"/>
+                  <geom size="0.012 0.0070000000000000001 0.029999999999999999" pos="0 0.028000000000000001 0.059999999999999998" type="box" material="steel"/>
+                  <geom size="0.012 0.0070000000000000001 0.029999999999999999" pos="0 -0.028000000000000001 0.059999999999999998" type="box" material="steel"/>
+                  <geom size="0.0080000000000000002 0.035000000000000003" pos="0 0 0.065000000000000002" quat="6.123233995736766e-17 1 0 0" type="cylinder" material="steel"/>
                   <geom size="0.02 0.02 0.012" pos="0 0 0.108" type="box" material="accent"/>
-                  <geom size="0.005 0.045" pos="0.045 0 0.02" quat="0.707106781187 0 -0.707106781187 0" type="cylinder" material="steel"/>
-                  <geom size="0.005 0.0450000000002" pos="-0.0225 0.0389711431705 0.02" quat="0.707106781187 0.612372435697 0.353553390592 0" type="cylinder" material="steel"/>
-                  <geom size="0.005 0.0450000000002" pos="-0.0225 -0.0389711431705 0.02" quat="0.707106781187 -0.612372435697 0.353553390592 0" type="cylinder" material="steel"/>
-                  <geom size="0.005 0.04" pos="0.06 0 0.06" quat="0 1 0 0" type="cylinder" material="steel"/>
+                  <geom size="0.0050000000000000001 0.044999999999999998" pos="0.044999999999999998 0 0.02" quat="0.70710678118654757 0 -0.70710678118654746 0" type="cylinder" material="steel"/>
+                  <geom size="0.0050000000000000001 0.045000000000173436" pos="-0.022499999999999999 0.038971143170500003 0.02" quat="0.70710678118654757 0.61237243569658117 0.3535533905919111 -0" type="cylinder" material="steel"/>
+                  <geom size="0.0050000000000000001 0.045000000000173436" pos="-0.022499999999999999 -0.038971143170500003 0.02" quat="0.70710678118654757 -0.61237243569658117 0.3535533905919111 0" type="cylinder" material="steel"/>
+                  <geom size="0.0050000000000000001 0.040000000000000001" pos="0.059999999999999998 0 0.060000000000000005" quat="6.123233995736766e-17 1 0 0" type="cylinder" material="steel"/>
                   <site name="frame6" size="0.01" group="5" rgba="1 1 1 0"/>
                   <site name="ee" size="0.01" group="5" rgba="1 1 1 0"/>
-                  <site name="marker0" size="0.02" pos="0.09 0 0.02" group="2" material="mark_red"/>
-                  <site name="marker1" size="0.02" pos="-0.045 0.077942286341 0.02" group="2" material="mark_green"/>
-                  <site name="marker2" size="0.02" pos="-0.045 -0.077942286341 0.02" group="2" material="mark_blue"/>
-                  <site name="marker3" size="0.02" pos="0.06 0 0.1" group="2" material="mark_yellow"/>
+                  <site name="marker0" size="0.02" pos="0.089999999999999997 0 0.02" group="2" material="mark_red"/>
+                  <site name="marker1" size="0.02" pos="-0.044999999999999998 0.077942286341000006 0.02" group="2" material="mark_green"/>
+                  <site name="marker2" size="0.02" pos="-0.044999999999999998 -0.077942286341000006 0.02" group="2" material="mark_blue"/>
+                  <site name="marker3" size="0.02" pos="0.059999999999999998 0 0.10000000000000001" group="2" material="mark_yellow"/>
                   <camera name="wrist_cam" quat="0 1 0 0" pos="0 0 0.125" fovy="60"/>
                 </body>
               </body>
@@ -106,11 +106,11 @@
   </worldbody>
 
   <actuator>
-    <general name="act1" joint="joint1" ctrlrange="-2.79252680319 2.79252680319" input="pos" biastype="affine" gainprm="2500" biasprm="0 -2500"/>
-    <general name="act2" joint="joint2" ctrlrange="-3.40339204139 0.872664625997" input="pos" biastype="affine" gainprm="5000" biasprm="0 -5000"/>
-    <general name="act3" joint="joint3" ctrlrange="-0.829031394697 3.97062404829" input="pos" biastype="affine" gainprm="1500" biasprm="0 -1500"/>
-    <general name="act4" joint="joint4" ctrlrange="-4.71238898038 4.71238898038" input="pos" biastype="affine" gainprm="150" biasprm="0 -150"/>
-    <general name="act5" joint="joint5" ctrlrange="-2.53072741539 2.53072741539" input="pos" biastype="affine" gainprm="150" biasprm="0 -150"/>
-    <general name="act6" joint="joint6" ctrlrange="-6.28318530718 6.28318530718" input="pos" biastype="affine" gainprm="150" biasprm="0 -150"/>
+    <general name="act1" joint="joint1" ctrlrange="-2.7925268031899999 2.7925268031899999" input="pos" biastype="affine" gainprm="2500" biasprm="0 -2500"/>
+    <general name="act2" joint="joint2" ctrlrange="-3.4033920413900001 0.87266462599700001" input="pos" biastype="affine" gainprm="5000" biasprm="0 -5000"/>
+    <general name="act3" joint="joint3" ctrlrange="-0.82903139469700005 3.9706240482899999" input="pos" biastype="affine" gainprm="1500" biasprm="0 -1500"/>
+    <general name="act4" joint="joint4" ctrlrange="-4.7123889803800001 4.7123889803800001" input="pos" biastype="affine" gainprm="150" biasprm="0 -150"/>
+    <general name="act5" joint="joint5" ctrlrange="-2.5307274153899999 2.5307274153899999" input="pos" biastype="affine" gainprm="150" biasprm="0 -150"/>
+    <general name="act6" joint="joint6" ctrlrange="-6.2831853071800001 6.2831853071800001" input="pos" biastype="affine" gainprm="150" biasprm="0 -150"/>
   </actuator>
 </mujoco>

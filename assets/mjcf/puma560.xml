@@ -7,12 +7,12 @@
 
   <option integrator="implicitfast"/>
 
-  <statistic extent="2" center="0 0 0.6718"/>
+  <statistic extent="2" center="0 0 0.67179999999999995"/>
 
   <visual>
     <global offwidth="1920" offheight="1440"/>
     <quality shadowsize="2048"/>
-    <headlight ambient="0.25 0.25 0.25" diffuse="0.34999999404 0.34999999404 0.34999999404"/>
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.34999999403953552 0.34999999403953552 0.34999999403953552"/>
     <map zfar="15"/>
   </visual>
 
@@ -21,13 +21,13 @@
   </default>
 
   <asset>
-    <texture type="2d" colorspace="auto" name="grid" builtin="checker" rgb1="0.42 0.43 0.45" rgb2="0.36 0.37 0.39" width="512" height="512"/>
-    <texture type="skybox" colorspace="auto" name="sky" builtin="gradient" rgb1="0.55 0.6 0.66" rgb2="0.12 0.13 0.16" width="256" height="1536"/>
+    <texture type="2d" colorspace="auto" name="grid" builtin="checker" rgb1="0.41999999999999998 0.42999999999999999 0.45000000000000001" rgb2="0.35999999999999999 0.37 0.39000000000000001" width="512" height="512"/>
+    <texture type="skybox" colorspace="auto" name="sky" builtin="gradient" rgb1="0.55000000000000004 0.59999999999999998 0.66000000000000003" rgb2="0.12 0.13 0.16" width="256" height="1536"/>
     <material name="floor" texture="grid" texrepeat="8 8"/>
-    <material name="arm" specular="0.300000011921" rgba="0.860000014305 0.839999973774 0.77999997139 1"/>
-    <material name="accent" specular="0.20000000298" rgba="0.25 0.270000010729 0.300000011921 1"/>
-    <material name="steel" rgba="0.550000011921 0.560000002384 0.579999983311 1"/>
-    <material name="board" specular="0" rgba="0.930000007153 0.930000007153 0.930000007153 1"/>
+    <material name="arm" specular="0.30000001192092896" rgba="0.86000001430511475 0.8399999737739563 0.77999997138977051 1"/>
+    <material name="accent" specular="0.20000000298023224" rgba="0.25 0.27000001072883606 0.30000001192092896 1"/>
+    <material name="steel" rgba="0.55000001192092896 0.56000000238418579 0.57999998331069946 1"/>
+    <material name="board" specular="0" rgba="0.93000000715255737 0.93000000715255737 0.93000000715255737 1"/>
     <material name="mark_red" emission="1" specular="0" shininess="0" rgba="1 0 0 1"/>
     <material name="mark_green" emission="1" specular="0" shininess="0" rgba="0 1 0 1"/>
     <material name="mark_blue" emission="1" specular="0" shininess="0" rgba="0 0 1 1"/>
@@ -35,73 +35,73 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="4 4 0.1" type="plane" group="1" material="floor"/>
-    <geom name="pedestal" size="0.1 0.2509" pos="0 0 0.2509" quat="0 1 0 0" type="cylinder" group="1" material="accent"/>
-    <geom name="base_plate" size="0.2 0.01" pos="0 0 0.01" quat="0 1 0 0" type="cylinder" group="1" material="accent"/>
-    <site name="landmark_far" size="0.1" pos="0 10 0.6718" group="4" material="mark_red"/>
-    <camera name="fixed_cam" quat="0.772104034608 0.516807089946 0.205708806026 0.307326664391" pos="1.9 -1.75 1.75"/>
-    <camera name="scene_cam" quat="0.456195265396 0.305353860346 0.464935157917 0.694607946064" pos="2.25326993935 1.0105523391 1.645"/>
-    <light name="key" pos="1.5 -1 4" dir="-0.282216260515 0.188144173677 -0.940720868384" diffuse="0.600000023842 0.600000023842 0.600000023842"/>
-    <light name="fill" castshadow="false" pos="-2 2 3" dir="0.408248290464 -0.408248290464 -0.816496580928" diffuse="0.25 0.25 0.25"/>
-    <body name="landmark_board" pos="0.55 0.15 0">
-      <geom size="0.16 0.16 0.003" pos="0 0 0.003" type="box" group="3" material="board"/>
-      <geom size="0.004 0.039" pos="0 0 0.045" quat="0 1 0 0" type="cylinder" group="3" material="steel"/>
-      <site name="landmark0" size="0.018" pos="0.08 0 0.024" group="3" material="mark_red"/>
-      <site name="landmark1" size="0.018" pos="-0.04 0.069282032303 0.024" group="3" material="mark_green"/>
-      <site name="landmark2" size="0.018" pos="-0.04 -0.069282032303 0.024" group="3" material="mark_blue"/>
-      <site name="landmark3" size="0.018" pos="0 0 0.084" group="3" material="mark_yellow"/>
+    <geom name="floor" size="4 4 0.10000000000000001" type="plane" group="1" material="floor"/>
+    <geom name="pedestal" size="0.10000000000000001 0.25090000000000001" pos="0 0 0.25090000000000001" quat="6.123233995736766e-17 1 0 0" type="cylinder" group="1" material="accent"/>
+    <geom name="base_plate" size="0.20000000000000001 0.01" pos="0 0 0.01" quat="6.123233995736766e-17 1 0 0" type="cylinder" group="1" material="accent"/>
+    <site name="landmark_far" size="0.10000000000000001" pos="0 10 0.67179999999999995" group="4" material="mark_red"/>
+    <camera name="fixed_cam" quat="0.77210403460846366 0.51680708994631452 0.20570880602585284 0.30732666439144596" pos="1.8999999999999999 -1.75 1.75"/>
+    <camera name="scene_cam" quat="0.45619526539588046 0.30535386034614764 0.46493515791673828 0.69460794606383913" pos="2.25326993935 1.0105523391 1.645"/>
+    <light name="key" pos="1.5 -1 4" dir="-0.2822162605150792 0.18814417367671948 -0.94072086838359736" diffuse="0.60000002384185791 0.60000002384185791 0.60000002384185791"/>
+    <light name="fill" castshadow="false" pos="-2 2 3" dir="0.40824829046386307 -0.40824829046386307 -0.81649658092772615" diffuse="0.25 0.25 0.25"/>
+    <body name="landmark_board" pos="0.55000000000000004 0.14999999999999999 0">
+      <geom size="0.16 0.16 0.0030000000000000001" pos="0 0 0.0030000000000000001" type="box" group="3" material="board"/>
+      <geom size="0.0040000000000000001 0.039" pos="0 0 0.045000000000000005" quat="6.123233995736766e-17 1 0 0" type="cylinder" group="3" material="steel"/>
+      <site name="landmark0" size="0.017999999999999999" pos="0.080000000000000002 0 0.024" group="3" material="mark_red"/>
+      <site name="landmark1" size="0.017999999999999999" pos="-0.040000000000000001 0.069282032302999993 0.024" group="3" material="mark_green"/>
+      <site name="landmark2" size="0.017999999999999999" pos="-0.040000000000000001 -0.069282032302999993 0.024" group="3" material="mark_blue"/>
+      <site name="landmark3" size="0.017999999999999999" pos="0 0 0.084000000000000005" group="3" material="mark_yellow"/>
     </body>
-    <body name="base" pos="0 0 0.6718">
+    <body name="base" pos="0 0 0.67179999999999995">
       <site name="frame0" size="0.01" group="5" rgba="1 1 1 0"/>
-      <body name="link1" quat="0.707106781187 -0.707106781187 0 0" gravcomp="1">
-        <inertial pos="0 0 0" mass="1" diaginertia="0.18 0.18 0.35"/>
-        <joint name="joint1" range="-2.79252680319 2.79252680319" armature="0.78" damping="140" axis="0 -1 0"/>
-        <geom size="0.125 0.13" pos="0 0.04 0" quat="0.707106781187 -0.707106781187 0 0" type="cylinder" material="accent"/>
+      <body name="link1" quat="0.70710678118654746 -0.70710678118654746 0 0" gravcomp="1">
+        <inertial pos="0 0 0" mass="1" diaginertia="0.17999999999999999 0.17999999999999999 0.34999999999999998"/>
+        <joint name="joint1" range="-2.7925268031899999 2.7925268031899999" armature="0.78000000000000003" damping="140" axis="0 -1 0"/>
+        <geom size="0.125 0.13" pos="0 0.040000000000000008 0" quat="0.70710678118654757 -0.70710678118654746 0 0" type="cylinder" material="accent"/>
         <site name="frame1" size="0.01" group="5" rgba="1 1 1 0"/>
-        <body name="link2" pos="0.4318 0 0.14909" gravcomp="1">
-          <inertial pos="-0.2159 0 0" mass="17.4" diaginertia="0.13 0.524 0.539"/>
-          <joint name="joint2" range="-3.92699081699 0.785398163397" armature="2.32" damping="250" pos="-0.4318 0 -0.14909"/>
-          <geom size="0.105 0.115" pos="-0.4318 0 -0.01409" quat="0 1 0 0" type="cylinder" material="arm"/>
-          <geom size="0.082 0.074545" pos="-0.4318 0 -0.074545" quat="0 1 0 0" type="capsule" material="arm"/>
-          <geom size="0.082 0.2159" pos="-0.2159 0 0" quat="0.707106781187 0 -0.707106781187 0" type="capsule" material="arm"/>
+        <body name="link2" pos="0.43180000000000002 0 0.14909" gravcomp="1">
+          <inertial pos="-0.21590000000000001 0 0" mass="17.399999999999999" diaginertia="0.13 0.52400000000000002 0.53900000000000003"/>
+          <joint name="joint2" range="-3.9269908169900001 0.78539816339699997" armature="2.3199999999999998" damping="250" pos="-0.43180000000000002 0 -0.14909"/>
+          <geom size="0.105 0.115" pos="-0.43180000000000002 0 -0.014090000000000005" quat="6.123233995736766e-17 1 0 0" type="cylinder" material="arm"/>
+          <geom size="0.082000000000000003 0.074545" pos="-0.43180000000000002 0 -0.074545" quat="6.123233995736766e-17 1 0 0" type="capsule" material="arm"/>
+          <geom size="0.082000000000000003 0.21590000000000001" pos="-0.21590000000000001 0 0" quat="0.70710678118654757 0 -0.70710678118654746 0" type="capsule" material="arm"/>
           <site name="frame2" size="0.01" group="5" rgba="1 1 1 0"/>
-          <body name="link3" pos="-0.02032 0 0" quat="0.707106781187 0.707106781187 0 0" gravcomp="1">
-            <inertial pos="0.01016 0 0" mass="4.8" diaginertia="0.066 0.086 0.02"/>
-            <joint name="joint3" range="-0.785398163397 3.92699081699" armature="0.58" damping="70" pos="0.02032 0 0" axis="0 1 0"/>
-            <geom size="0.075 0.08" pos="0.02032 0.15 0" quat="0.707106781187 0.707106781187 0 0" type="cylinder" material="arm"/>
-            <geom size="0.03 0.01016" pos="0.01016 0 0" quat="0.707106781187 0 0.707106781187 0" type="capsule" material="arm"/>
+          <body name="link3" pos="-0.020320000000000001 0 0" quat="0.70710678118654746 0.70710678118654746 0 0" gravcomp="1">
+            <inertial pos="0.010160000000000001 0 0" mass="4.7999999999999998" diaginertia="0.066000000000000003 0.085999999999999993 0.02"/>
+            <joint name="joint3" range="-0.78539816339699997 3.9269908169900001" armature="0.57999999999999996" damping="70" pos="0.020320000000000001 0 0" axis="0 1 0"/>
+            <geom size="0.074999999999999997 0.080000000000000002" pos="0.020320000000000001 0.15000000000000002 0" quat="0.70710678118654757 0.70710678118654746 0 -0" type="cylinder" material="arm"/>
+            <geom size="0.029999999999999999 0.010160000000000001" pos="0.010160000000000001 0 0" quat="0.70710678118654757 0 0.70710678118654746 0" type="capsule" material="arm"/>
             <site name="frame3" size="0.01" group="5" rgba="1 1 1 0"/>
-            <body name="link4" pos="0 0 0.43307" quat="0.707106781187 -0.707106781187 0 0" gravcomp="1">
-              <inertial pos="0 0.216535 0" mass="0.82" diaginertia="0.0018 0.0013 0.0018"/>
-              <joint name="joint4" range="-1.91986217719 2.96705972839" armature="0.19" damping="9" pos="0 0.43307 0" axis="0 -1 0"/>
-              <geom size="0.055 0.09" pos="0 0.40307 0" quat="0.707106781187 -0.707106781187 0 0" type="cylinder" material="arm"/>
-              <geom size="0.042 0.216535" pos="0 0.216535 0" quat="0.707106781187 -0.707106781187 0 0" type="capsule" material="arm"/>
+            <body name="link4" pos="0 0 0.43307000000000001" quat="0.70710678118654746 -0.70710678118654746 0 0" gravcomp="1">
+              <inertial pos="0 0.21653500000000001 0" mass="0.81999999999999995" diaginertia="0.0018 0.0012999999999999999 0.0018"/>
+              <joint name="joint4" range="-1.91986217719 2.9670597283900002" armature="0.19" damping="9" pos="0 0.43307000000000001 0" axis="0 -1 0"/>
+              <geom size="0.055 0.089999999999999997" pos="0 0.40307000000000004 0" quat="0.70710678118654757 -0.70710678118654746 0 0" type="cylinder" material="arm"/>
+              <geom size="0.042000000000000003 0.21653500000000001" pos="0 0.21653500000000001 0" quat="0.70710678118654757 -0.70710678118654746 0 0" type="capsule" material="arm"/>
               <site name="frame4" size="0.01" group="5" rgba="1 1 1 0"/>
-              <body name="link5" quat="0.707106781187 0.707106781187 0 0" gravcomp="1">
-                <inertial pos="0 0 0" mass="0.34" diaginertia="0.0003 0.0004 0.0003"/>
-                <joint name="joint5" range="-1.74532925199 1.74532925199" armature="0.17" damping="9" axis="0 1 0"/>
-                <geom size="0.038 0.045" quat="0.707106781187 0.707106781187 0 0" type="cylinder" material="accent"/>
+              <body name="link5" quat="0.70710678118654746 0.70710678118654746 0 0" gravcomp="1">
+                <inertial pos="0 0 0" mass="0.34000000000000002" diaginertia="0.00029999999999999997 0.00040000000000000002 0.00029999999999999997"/>
+                <joint name="joint5" range="-1.7453292519900001 1.7453292519900001" armature="0.17000000000000001" damping="9" axis="0 1 0"/>
+                <geom size="0.037999999999999999 0.044999999999999998" quat="0.70710678118654757 0.70710678118654746 0 -0" type="cylinder" material="accent"/>
                 <site name="frame5" size="0.01" group="5" rgba="1 1 1 0"/>
-                <body name="link6" pos="0 0 0.05625" gravcomp="1">
-                  <inertial pos="0 0 -0.028125" mass="0.09" diaginertia="0.00015 0.00015 4e-05"/>
-                  <joint name="joint6" range="-4.6425758103 4.6425758103" armature="0.19" damping="9" pos="0 0 -0.05625"/>
-                  <geom size="0.03 0.01" pos="0 0 -0.04625" quat="0 1 0 0" type="cylinder" material="arm"/>
-                  <geom size="0.028 0.028125" pos="0 0 -0.028125" quat="0 1 0 0" type="capsule" material="arm"/>
-                  <geom size="0.035 0.05 0.012" pos="0 0 0.02" type="box" material="accent"/>
-                  <geom size="0.012 0.007 0.03" pos="0 0.028 0.06" type="box" material="steel"/>
-                  <geom size="0.012 0.007 0.03" pos="0 -0.028 0.06" type="box" material="steel"/>
-                  <geom size="0.008 0.035" pos="0 0 0.065" quat="0 1 0 0" type="cylinder" material="steel"/>
+                <body name="link6" pos="0 0 0.056250000000000001" gravcomp="1">
+                  <inertial pos="0 0 -0.028125000000000001" mass="0.089999999999999997" diaginertia="0.00014999999999999999 0.00014999999999999999 4.0000000000000003e-05"/>
+                  <joint name="joint6" range="-4.6425758103000003 4.6425758103000003" armature="0.19" damping="9" pos="0 0 -0.056250000000000001"/>
+                  <geom size="0.029999999999999999 0.010000000000000002" pos="0 0 -0.046249999999999999" quat="6.123233995736766e-17 1 0 0" type="cylinder" material="arm"/>
+                  <geom size="0.028000000000000001 0.028125000000000001" pos="0 0 -0.028125000000000001" quat="6.123233995736766e-17 1 0 0" type="capsule" material="arm"/>
+                  <geom size="0.035000000000000003 0.050000000000000003 0.012" pos="0 0 0.02" type="box" material="accent"/>
+                  <geom size="0.012 0.0070000000000000001 0.029999999999999999" pos="0 0.028000000000000001 0.059999999999999998" type="box" material="steel"/>
+                  <geom size="0.012 0.0070000000000000001 0.029999999999999999" pos="0 -0.028000000000000001 0.059999999999999998" type="box" material="steel"/>
+                  <geom size="0.0080000000000000002 0.035000000000000003" pos="0 0 0.065000000000000002" quat="6.123233995736766e-17 1 0 0" type="cylinder" material="steel"/>
                   <geom size="0.02 0.02 0.012" pos="0 0 0.108" type="box" material="accent"/>
-                  <geom size="0.005 0.045" pos="0.045 0 0.02" quat="0.707106781187 0 -0.707106781187 0" type="cylinder" material="steel"/>
-                  <geom size="0.005 0.0450000000002" pos="-0.0225 0.0389711431705 0.02" quat="0.707106781187 0.612372435697 0.353553390592 0" type="cylinder" material="steel"/>
-                  <geom size="0.005 0.0450000000002" pos="-0.0225 -0.0389711431705 0.02" quat="0.707106781187 -0.612372435697 0.353553390592 0" type="cylinder" material="steel"/>
-                  <geom size="0.005 0.04" pos="0.06 0 0.06" quat="0 1 0 0" type="cylinder" material="steel"/>
+                  <geom size="0.0050000000000000001 0.044999999999999998" pos="0.044999999999999998 0 0.02" quat="0.70710678118654757 0 -0.70710678118654746 0" type="cylinder" material="steel"/>
+                  <geom size="0.0050000000000000001 0.045000000000173436" pos="-0.022499999999999999 0.038971143170500003 0.02" quat="0.70710678118654757 0.61237243569658117 0.3535533905919111 -0" type="cylinder" material="steel"/>
+                  <geom size="0.0050000000000000001 0.045000000000173436" pos="-0.022499999999999999 -0.038971143170500003 0.02" quat="0.70710678118654757 -0.61237243569658117 0.3535533905919111 0" type="cylinder" material="steel"/>
+                  <geom size="0.0050000000000000001 0.040000000000000001" pos="0.059999999999999998 0 0.060000000000000005" quat="6.123233995736766e-17 1 0 0" type="cylinder" material="steel"/>
                   <site name="frame6" size="0.01" group="5" rgba="1 1 1 0"/>
                   <site name="ee" size="0.01" group="5" rgba="1 1 1 0"/>
-                  <site name="marker0" size="0.02" pos="0.09 0 0.02" group="2" material="mark_red"/>
-                  <site name="marker1" size="0.02" pos="-0.045 0.077942286341 0.02" group="2" material="mark_green"/>
-                  <site name="marker2" size="0.02" pos="-0.045 -0.077942286341 0.02" group="2" material="mark_blue"/>
-                  <site name="marker3" size="0.02" pos="0.06 0 0.1" group="2" material="mark_yellow"/>
+                  <site name="marker0" size="0.02" pos="0.089999999999999997 0 0.02" group="2" material="mark_red"/>
+                  <site name="marker1" size="0.02" pos="-0.044999999999999998 0.077942286341000006 0.02" group="2" material="mark_green"/>
+                  <site name="marker2" size="0.02" pos="-0.044999999999999998 -0.077942286341000006 0.02" group="2" material="mark_blue"/>
+                  <site name="marker3" size="0.02" pos="0.059999999999999998 0 0.10000000000000001" group="2" material="mark_yellow"/>
                   <camera name="wrist_cam" quat="0 1 0 0" pos="0 0 0.125" fovy="60"/>
                 </body>
               </body>
@@ -113,11 +113,11 @@
   </worldbody>
 
   <actuator>
-    <general name="act1" joint="joint1" ctrlrange="-2.79252680319 2.79252680319" input="pos" biastype="affine" gainprm="1500" biasprm="0 -1500"/>
-    <general name="act2" joint="joint2" ctrlrange="-3.92699081699 0.785398163397" input="pos" biastype="affine" gainprm="3000" biasprm="0 -3000"/>
-    <general name="act3" joint="joint3" ctrlrange="-0.785398163397 3.92699081699" input="pos" biastype="affine" gainprm="1000" biasprm="0 -1000"/>
-    <general name="act4" joint="joint4" ctrlrange="-1.91986217719 2.96705972839" input="pos" biastype="affine" gainprm="100" biasprm="0 -100"/>
-    <general name="act5" joint="joint5" ctrlrange="-1.74532925199 1.74532925199" input="pos" biastype="affine" gainprm="100" biasprm="0 -100"/>
-    <general name="act6" joint="joint6" ctrlrange="-4.6425758103 4.6425758103" input="pos" biastype="affine" gainprm="100" biasprm="0 -100"/>
+    <general name="act1" joint="joint1" ctrlrange="-2.7925268031899999 2.7925268031899999" input="pos" biastype="affine" gainprm="1500" biasprm="0 -1500"/>
+    <general name="act2" joint="joint2" ctrlrange="-3.9269908169900001 0.78539816339699997" input="pos" biastype="affine" gainprm="3000" biasprm="0 -3000"/>
+    <general name="act3" joint="joint3" ctrlrange="-0.78539816339699997 3.9269908169900001" input="pos" biastype="affine" gainprm="1000" biasprm="0 -1000"/>
+    <general name="act4" joint="joint4" ctrlrange="-1.91986217719 2.9670597283900002" input="pos" biastype="affine" gainprm="100" biasprm="0 -100"/>
+    <general name="act5" joint="joint5" ctrlrange="-1.7453292519900001 1.7453292519900001" input="pos" biastype="affine" gainprm="100" biasprm="0 -100"/>
+    <general name="act6" joint="joint6" ctrlrange="-4.6425758103000003 4.6425758103000003" input="pos" biastype="affine" gainprm="100" biasprm="0 -100"/>
   </actuator>
 </mujoco>
