@@ -183,6 +183,7 @@ def run_plan(
                         total=len(plan.jobs),
                         initial=len(plan.jobs) - len(plan.todo),
                         unit="ep",
+                        smoothing=0.05,  # rate over the last ~20 episodes: a steady ETA
                         disable=not progress,
                     )
                     try:

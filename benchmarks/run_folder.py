@@ -39,8 +39,7 @@ def prepare_folder(folder: Path, resume: bool = False, force: bool = False) -> N
     if folder.exists() and not folder.is_dir():
         raise ValueError(f"{folder} is a file; give a folder for the results")
     if resume:
-        if not holds_run(folder):
-            raise ValueError(f"{folder} holds no pkm-gym bench run to resume")
+        run_suites(folder)  # a run, with its suites
         return
     if folder.is_dir() and any(folder.iterdir()):
         if not holds_run(folder):
@@ -63,7 +62,9 @@ def prepare_folder(folder: Path, resume: bool = False, force: bool = False) -> N
 
 
 def run_suites(folder: Path) -> list[Suite]:
-    """The suites of the run in ``folder``."""
+    """The suites of the run in ``folder``; ValueError if it holds none."""
+    if not holds_run(folder):
+        raise ValueError(f"{folder} holds no pkm-gym bench run to resume")
     return load_suites(folder / SUITES_FILE)
 
 
