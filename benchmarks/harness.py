@@ -27,7 +27,7 @@ from pkm_gym.benchmarks.records import (
     record_key,
     write_records,
 )
-from pkm_gym.benchmarks.suites import Suite
+from pkm_gym.benchmarks.suites import Suite, repeated_names
 from tqdm import tqdm
 
 BACKENDS = ("local", "ray")
@@ -152,8 +152,11 @@ class Plan:
 
 
 def plan_run(suites: list[Suite], path: Path) -> Plan:
-    """The jobs of ``suites`` left to run after those recorded in ``path`` (an
-    ``episodes.jsonl``), checked against ``suites`` (``check_recorded``)."""
+    """The jobs of ``suites`` (unique names) left to run after those recorded in
+    ``path`` (an ``episodes.jsonl``), checked against ``suites`` (``check_recorded``)."""
+    repeated = repeated_names(suites)
+    if repeated:
+        raise ValueError(f"suite names must be unique; repeated: {repeated}")
     jobs = plan_jobs(suites)
     recorded = read_records(path)
     check_recorded(recorded, suites, path)

@@ -4,6 +4,7 @@ episode streamed to ``episodes.jsonl``, then the report of whatever is recorded.
 
 from __future__ import annotations
 
+import os
 import signal
 from datetime import datetime
 from pathlib import Path
@@ -41,7 +42,7 @@ def bench(
     session = {
         "started": datetime.now().isoformat(timespec="milliseconds"),
         "backend": backend,
-        "workers": workers,
+        "workers": (workers or os.cpu_count()) if backend == "local" else None,
         "machine": machine_description(),
         "planned": len(plan.jobs),
         "recovered": len(plan.jobs) - len(plan.todo),

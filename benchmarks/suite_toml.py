@@ -11,7 +11,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pkm_gym.benchmarks.suites import Suite, check_env_id, format_seeds, parse_seeds
+from pkm_gym.benchmarks.suites import (
+    Suite,
+    check_env_id,
+    format_seeds,
+    parse_seeds,
+    repeated_names,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -137,10 +143,9 @@ def _suites_from(tables: dict[str, Any], source: str) -> list[Suite]:
     if not isinstance(entries, list) or not entries:
         raise ValueError(f"{source}: no suites (add [[suite]] tables)")
     suites = [_suite(entry, common, f"{source}: suite {i + 1}") for i, entry in enumerate(entries)]
-    names = [suite.name for suite in suites]
-    duplicates = sorted({name for name in names if names.count(name) > 1})
-    if duplicates:
-        raise ValueError(f"{source}: suite names must be unique; repeated: {duplicates}")
+    repeated = repeated_names(suites)
+    if repeated:
+        raise ValueError(f"{source}: suite names must be unique; repeated: {repeated}")
     return suites
 
 

@@ -89,6 +89,12 @@ def format_seeds(seeds: tuple[int, ...]) -> str:
     return ",".join(str(r[0]) if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in runs)
 
 
+def repeated_names(suites: list[Suite]) -> list[str]:
+    """The names that more than one of ``suites`` has, sorted."""
+    names = [suite.name for suite in suites]
+    return sorted({name for name in names if names.count(name) > 1})
+
+
 def check_env_id(env_id: str) -> None:
     """ValueError naming the pkm-gym ids unless ``env_id`` is registered."""
     if env_id not in gym.registry:
