@@ -63,16 +63,31 @@ def z_offset(z: float) -> np.ndarray:
     return pose
 
 
-def dh_transform(a: float, alpha: float, d: float, beta: float | np.ndarray) -> np.ndarray:
+def dh_transform(
+    a: float | np.ndarray,
+    alpha: float | np.ndarray,
+    d: float | np.ndarray,
+    beta: float | np.ndarray,
+) -> np.ndarray:
     """The report's link matrix ``A_{i-1,i}`` (section 2.1.1): pose of frame i in frame
-    i-1, (4, 4), or (..., 4, 4) for an array of joint angles ``beta``."""
+    i-1, (4, 4), or (..., 4, 4) for arrays (broadcast together) of link parameters and
+    joint angles ``beta``."""
     cb, sb = np.cos(beta), np.sin(beta)
     ca, sa = np.cos(alpha), np.sin(alpha)
-    link = np.zeros((*np.shape(beta), 4, 4))
-    link[..., 0, :] = np.stack(np.broadcast_arrays(cb, -ca * sb, sa * sb, a * cb), axis=-1)
-    link[..., 1, :] = np.stack(np.broadcast_arrays(sb, ca * cb, -sa * cb, a * sb), axis=-1)
-    link[..., 2, 1:3] = sa, ca
-    link[..., 2, 3] = d
+    link = np.zeros((*np.broadcast_shapes(*map(np.shape, (a, alpha, d, beta))), 4, 4))
+    link[..., 0, 0], link[..., 0, 1], link[..., 0, 2], link[..., 0, 3] = (
+        cb,
+        -ca * sb,
+        sa * sb,
+        a * cb,
+    )
+    link[..., 1, 0], link[..., 1, 1], link[..., 1, 2], link[..., 1, 3] = (
+        sb,
+        ca * cb,
+        -sa * cb,
+        a * sb,
+    )
+    link[..., 2, 1], link[..., 2, 2], link[..., 2, 3] = sa, ca, d
     link[..., 3, 3] = 1.0
     return link
 
@@ -95,12 +110,14 @@ def forward_kinematics(robot: Robot, q: np.ndarray | list[float]) -> np.ndarray:
     """Poses of DH frames 0..n in frame 0: array (n+1, 4, 4), entry i is ``A_{0,i}(q)``;
     for a batch q (N, n), an array (N, n+1, 4, 4)."""
     q = check_q(robot, q, batch=True)
+    a, alpha, d = (
+        np.array([getattr(link, name) for link in robot.links]) for name in ["a", "alpha", "d"]
+    )
+    links = dh_transform(a, alpha, d, q)  # (..., n, 4, 4): every A_{i-1,i} at once
     frames = np.empty((*q.shape[:-1], robot.n_joints + 1, 4, 4))
     frames[..., 0, :, :] = np.eye(4)
-    for i, link in enumerate(robot.links):
-        frames[..., i + 1, :, :] = frames[..., i, :, :] @ dh_transform(
-            link.a, link.alpha, link.d, q[..., i]
-        )
+    for i in range(robot.n_joints):
+        frames[..., i + 1, :, :] = frames[..., i, :, :] @ links[..., i, :, :]
     return frames
 
 

@@ -15,6 +15,7 @@ from pkm_gym.robots.style import ArmStyle
 NAMESPACE = "pkm_gym"
 VERSION = "v0"
 MAX_EPISODE_STEPS = 200
+VECTOR_ENTRY_POINT = "pkm_gym.envs.vector_env:PKMVectorEnv"
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,7 @@ def register_envs(robot: Robot) -> tuple[str, ...]:
             gym.register(
                 id=robot_env_id,
                 entry_point="pkm_gym.envs:PKMEnv",
+                vector_entry_point=VECTOR_ENTRY_POINT,
                 kwargs={"robot": robot.name, "camera": view.name},
                 max_episode_steps=MAX_EPISODE_STEPS,
             )
@@ -156,6 +158,7 @@ def register_report_examples() -> tuple[str, ...]:
             gym.register(
                 id=variant_id,
                 entry_point="pkm_gym.envs:PKMEnv",
+                vector_entry_point=VECTOR_ENTRY_POINT,
                 kwargs={
                     "robot": variant.robot,
                     "camera": variant.view.name,

@@ -176,9 +176,14 @@ class Sensor:
         """Pixels (N, k, 2) and depths (N, k) of the tracked points for a batch of joint
         configurations ``q`` (N, 6) rad, through the DH chain (the same numbers as
         MuJoCo's poses to ~1e-15 m). The fixed camera must have been fixed."""
+        pixels, depths, _ = self.view_q(q)
+        return pixels, depths
+
+    def view_q(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``project_q`` and the camera centres' heights above the floor (N,), m."""
         hands = self.robot.base_in_world @ forward_kinematics(self.robot, q)[:, -1]
         if self.points.in_hand:
-            world = np.einsum("nij,kj->nki", hands[:, :3, :3], self.points_local)
+            world = (hands[:, :3, :3] @ self.points_local.T).transpose(0, 2, 1)
             world += hands[:, None, :3, 3]
         else:
             world = np.broadcast_to(self.points_world, (len(q), *self.points_world.shape))
@@ -186,10 +191,14 @@ class Sensor:
             if self.fixed_camera is None:
                 raise RuntimeError("fix_camera(data) must run before projecting")
             camera = self.fixed_camera
-            return self._project_optical(world @ camera.rotation.T + camera.translation)
+            pixels, depths = self._project_optical(world @ camera.rotation.T + camera.translation)
+            height = (-camera.rotation.T @ camera.translation)[2]
+            return pixels, depths, np.full(len(q), height)
         poses = hands @ self.camera_in_hand
         rotations, centres = poses[:, :3, :3], poses[:, :3, 3]
-        return self._project_optical(np.einsum("nki,nij->nkj", world - centres[:, None], rotations))
+        optical = (world - centres[:, None]) @ rotations
+        pixels, depths = self._project_optical(optical)
+        return pixels, depths, centres[:, 2]
 
     def in_image(self, pixels: np.ndarray, depths: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Mask (..., k): in front of the camera and at least ``margin`` px inside."""

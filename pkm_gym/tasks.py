@@ -315,3 +315,85 @@ def draw_task(
     if "q_init" in given:
         return given["q_init"], q_goal
     return sample_start(spec, sensor, data, rng, q_goal, start_within_rad), q_goal
+
+
+def sample_viewable_batch(
+    spec: TaskSpec,
+    sensor: Sensor,
+    data: mujoco.MjData,
+    rng: np.random.Generator,
+    low: np.ndarray,
+    high: np.ndarray,
+    max_rounds: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Viewable configurations for a batch of arms, arm i uniform within ``low[i]`` ..
+    ``high[i]`` (M, joints; rad): each round draws one candidate per arm still pending,
+    tests the view of all of them at once (``Sensor.view_q``: margin, depth, camera
+    height) and the line of sight of the survivors (MuJoCo rays, one arm at a time).
+    Returns the configurations (M, joints) and a mask (M,) of the arms served within
+    ``max_rounds`` rounds (the rest are NaN)."""
+    found = np.full(low.shape, np.nan)
+    pending = np.arange(len(low))
+    for _ in range(max_rounds):
+        if len(pending) == 0:
+            break
+        candidates = rng.uniform(low[pending], high[pending])
+        pixels, depths, heights = sensor.view_q(candidates)
+        ok = np.all(sensor.in_image(pixels, depths, spec.margin_px), axis=1)
+        ok &= np.all(depths >= spec.min_depth, axis=1) & (heights >= spec.min_camera_height)
+        if spec.line_of_sight:
+            for index in np.flatnonzero(ok):
+                data.qpos[: candidates.shape[1]] = candidates[index]
+                mujoco.mj_kinematics(sensor.model, data)
+                mujoco.mj_camlight(sensor.model, data)
+                points = data.site_xpos[sensor.site_ids]
+                origin = data.cam_xpos[sensor.cam_id]
+                ok[index] = np.all(
+                    unoccluded(
+                        sensor.model, data, origin, points, 0.02, sensor.points.hidden_groups
+                    )
+                )
+        found[pending[ok]] = candidates[ok]
+        pending = pending[~ok]
+    return found, ~np.isnan(found[:, 0])
+
+
+def sample_task_batch(
+    spec: TaskSpec,
+    sensor: Sensor,
+    data: mujoco.MjData,
+    rng: np.random.Generator,
+    count: int,
+    start_within_rad: float | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Seeded (initial, goal) configurations (count, joints; rad) for a batch of arms,
+    batched as ``sample_viewable_batch`` and with the single env's rules: a viewable
+    goal, a viewable start within ``start_within_rad`` of it; an arm whose start is not
+    found in ``INIT_TRIES`` rounds draws a new goal, up to ``GOAL_DRAWS`` times. The same
+    generator state gives the same batch; it is not the single env's task of any seed."""
+    low_all, high_all = (np.tile(bound, (count, 1)) for bound in spec.bounds())
+    q_init, q_goal = np.full(low_all.shape, np.nan), np.full(low_all.shape, np.nan)
+    pending = np.arange(count)
+    for _ in range(GOAL_DRAWS):
+        goals, served = sample_viewable_batch(
+            spec, sensor, data, rng, low_all[pending], high_all[pending], GOAL_TRIES
+        )
+        if not served.all():
+            break
+        low, high = spec.bounds()
+        active = list(spec.active)
+        start_low, start_high = np.tile(low, (len(goals), 1)), np.tile(high, (len(goals), 1))
+        if start_within_rad is not None:
+            start_low[:, active] = np.maximum(low[active], goals[:, active] - start_within_rad)
+            start_high[:, active] = np.minimum(high[active], goals[:, active] + start_within_rad)
+        starts, started = sample_viewable_batch(
+            spec, sensor, data, rng, start_low, start_high, INIT_TRIES
+        )
+        q_goal[pending[started]], q_init[pending[started]] = goals[started], starts[started]
+        pending = pending[~started]
+        if len(pending) == 0:
+            return q_init, q_goal
+    raise RuntimeError(
+        f"no viewable task for {len(pending)} of {count} arms (start_within_rad="
+        f"{start_within_rad} rad, {GOAL_DRAWS} goals each)"
+    )

@@ -1,5 +1,6 @@
 """Gymnasium environments of pkm-gym."""
 
 from pkm_gym.envs.pkm_env import PKMEnv
+from pkm_gym.envs.vector_env import PKMVectorEnv
 
-__all__ = ["PKMEnv"]
+__all__ = ["PKMEnv", "PKMVectorEnv"]

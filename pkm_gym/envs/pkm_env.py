@@ -15,7 +15,6 @@ from typing import Any
 import gymnasium as gym
 import mujoco
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from pkm_gym.assets import load_model
@@ -23,6 +22,7 @@ from pkm_gym.envs.camera_jitter import jitter_camera
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.scene_render import SceneRenderer
+from pkm_gym.envs.spaces import env_spaces, joint_normaliser
 from pkm_gym.registry import get_view
 from pkm_gym.robots import get_robot
 from pkm_gym.sensor import Sensor, tracked_points
@@ -84,22 +84,14 @@ class PKMEnv(gym.Env, EzPickle):
         mujoco.mj_camlight(self.model, self.data)  # camera poses valid before any reset
         self.reward_fn = FeatureReward(opts.reward, self.image_size, self.n_points, opts.success_px)
         self._inverse_scale = 1.0 / self.reward_fn.scale
-        span = self.q_high[self.active] - self.q_low[self.active]
-        self._q_gain = 2.0 / np.maximum(span, 1e-12)
-        self._q_offset = self.q_low[self.active] * self._q_gain + 1.0
+        self._q_gain, self._q_offset = joint_normaliser(
+            self.q_low[self.active], self.q_high[self.active]
+        )
         self._active_low = self.q_low[: self.n_joints].copy()
         self._active_high = self.q_high[: self.n_joints].copy()
-
-        self.action_space = spaces.Box(-1.0, 1.0, (self.n_joints,), np.float32)
-        obs_size = self.n_features + self.n_joints + self.n_points
-        obs_spaces = {
-            "observation": spaces.Box(-1.0, 1.0, (obs_size,), np.float32),
-            "achieved_goal": spaces.Box(-1.0, 1.0, (self.n_features,), np.float32),
-            "desired_goal": spaces.Box(-1.0, 1.0, (self.n_features,), np.float32),
-        }
-        if opts.image_obs:
-            obs_spaces["image"] = spaces.Box(0, 255, (height, width, 3), np.uint8)
-        self.observation_space = spaces.Dict(obs_spaces)
+        self.action_space, self.observation_space = env_spaces(
+            self.n_joints, self.n_points, self.image_size if opts.image_obs else None
+        )
 
         self.frames = SceneRenderer(
             self.model, self.image_size, self.camera_name, self.hidden_groups

@@ -1,0 +1,30 @@
+"""The spaces of one pkm-gym env and the joint-angle normalisation of its observation."""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+
+def env_spaces(
+    n_joints: int, n_points: int, image_size: tuple[int, int] | None = None
+) -> tuple[spaces.Box, spaces.Dict]:
+    """Action space (joint displacements in [-1, 1]) and the Dict observation space:
+    ``observation`` (normalised features, joints, visibility), ``achieved_goal`` and
+    ``desired_goal`` (normalised features); with ``image_size`` (W, H) also ``image``."""
+    n_features = 2 * n_points
+    box = {
+        "observation": spaces.Box(-1.0, 1.0, (n_features + n_joints + n_points,), np.float32),
+        "achieved_goal": spaces.Box(-1.0, 1.0, (n_features,), np.float32),
+        "desired_goal": spaces.Box(-1.0, 1.0, (n_features,), np.float32),
+    }
+    if image_size is not None:
+        width, height = image_size
+        box["image"] = spaces.Box(0, 255, (height, width, 3), np.uint8)
+    return spaces.Box(-1.0, 1.0, (n_joints,), np.float32), spaces.Dict(box)
+
+
+def joint_normaliser(q_low: np.ndarray, q_high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(gain, offset) with ``q * gain - offset`` in [-1, 1] for q in [q_low, q_high], rad."""
+    gain = 2.0 / np.maximum(q_high - q_low, 1e-12)
+    return gain, q_low * gain + 1.0
