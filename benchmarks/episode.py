@@ -11,6 +11,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from pkm_gym.controllers.registry import SB3_PREFIX
+from pkm_gym.controllers.shipped_models import NAME
 
 from pkm_gym import controllers
 
@@ -19,34 +21,57 @@ _SPEC = re.compile(r"^(?P<name>[^\[\]]+)(\[(?P<params>.*)\])?$")
 
 def parse_controller(spec: str) -> tuple[str, dict[str, Any]]:
     """``"pkm[law=gradient,gain=0.5]"`` -> ("pkm", {"law": "gradient", "gain": 0.5}).
-    Values are read as JSON where they parse (numbers, true/false), else as text."""
+    Values are read as JSON where they parse (numbers, true/false), else as text; a
+    parameter without a name or given twice is refused."""
     match = _SPEC.match(spec.strip())
     if match is None:
         raise ValueError(f"controller spec {spec!r} is not NAME or NAME[key=value,...]")
     params: dict[str, Any] = {}
     for item in filter(None, (match["params"] or "").split(",")):
-        key, sep, value = item.partition("=")
-        if not sep:
+        key, sep, value = (part.strip() for part in item.partition("="))
+        if not sep or not key:
             raise ValueError(f"controller parameter {item!r} in {spec!r} is not key=value")
+        if key in params:
+            raise ValueError(f"controller parameter {key!r} given twice in {spec!r}")
         try:
-            params[key.strip()] = json.loads(value)
+            params[key] = json.loads(value)
         except json.JSONDecodeError:
-            params[key.strip()] = value.strip()
+            params[key] = value
     return match["name"].strip(), params
 
 
 def split_controller_list(text: str) -> list[str]:
-    """Comma-separated controller specs, commas inside brackets kept."""
+    """Comma-separated controller specs, commas inside brackets kept; ValueError for
+    unbalanced brackets or a spec given twice."""
     specs, depth, current = [], 0, ""
     for char in text:
         depth += {"[": 1, "]": -1}.get(char, 0)
+        if depth not in (0, 1):
+            raise ValueError(f"unbalanced brackets in controllers {text!r}")
         if char == "," and depth == 0:
             specs.append(current)
             current = ""
         else:
             current += char
+    if depth:
+        raise ValueError(f"unbalanced brackets in controllers {text!r}")
     specs.append(current)
-    return [spec.strip() for spec in specs if spec.strip()]
+    specs = [spec.strip() for spec in specs if spec.strip()]
+    twice = sorted({spec for spec in specs if specs.count(spec) > 1})
+    if twice:
+        raise ValueError(f"controller {twice[0]!r} given twice")
+    return specs
+
+
+def trusted(spec: str) -> str:
+    """``spec`` with ``trust=true`` added when it names a stable-baselines3 model by path,
+    which lets it load SB3's pickle files (they can run code); other specs, shipped
+    models among them, as they are."""
+    spec = spec.strip()
+    name = spec.partition("[")[0]
+    if not name.startswith(SB3_PREFIX) or NAME.fullmatch(name[len(SB3_PREFIX) :]):
+        return spec
+    return f"{spec[:-1]},trust=true]" if spec.endswith("]") else f"{spec}[trust=true]"
 
 
 def make_controller(spec: str, env: gym.Env) -> controllers.Controller:

@@ -3,15 +3,109 @@
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
+from collections import Counter
 from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
 
 import pkm_gym  # noqa: F401  (sets the headless GL default before mujoco loads)
 from pkm_gym.robots import ROBOTS
 
+if TYPE_CHECKING:
+    from pkm_gym.benchmarks.suites import Suite
+
 CAMERAS = ("fixed_cam", "wrist_cam")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with each error as one line, ``pkm-gym bench: error: ...`` (status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {_one_line(message)}\n")
+
+
+def _at_least_one(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _number(text: str, low: float, above: bool) -> float:
+    """``text`` as a finite number above ``low`` (``above``) or at least ``low``."""
+    bound = f"> {low:g}" if above else f">= {low:g}"
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number {bound}, got {text!r}") from None
+    if not math.isfinite(value) or value < low or (above and value == low):
+        raise argparse.ArgumentTypeError(f"must be a finite number {bound}, got {text!r}")
+    return value
+
+
+def _positive(text: str) -> float:
+    return _number(text, 0.0, above=True)
+
+
+def _non_negative(text: str) -> float:
+    return _number(text, 0.0, above=False)
+
+
+def _seed_text(text: str) -> str:
+    """``text`` as given, once it parses as seeds with none repeated."""
+    from pkm_gym.benchmarks.suites import parse_seeds
+
+    try:
+        seeds = parse_seeds(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    repeated = sorted(seed for seed, count in Counter(seeds).items() if count > 1)
+    if repeated:
+        raise argparse.ArgumentTypeError(f"seed {repeated[0]} is given twice in {text!r}")
+    return text
+
+
+def _env_kwargs_text(text: str) -> str:
+    """``text`` as given, once it parses as a JSON object."""
+    try:
+        kwargs = json.loads(text) if text else {}
+    except json.JSONDecodeError as error:
+        raise argparse.ArgumentTypeError(f"not valid JSON: {error}") from None
+    if not isinstance(kwargs, dict):
+        raise argparse.ArgumentTypeError(f"must be a JSON object, got {text!r}")
+    return text
+
+
+def _output_folder(text: str) -> Path:
+    """A folder to write into, which need not exist; no file in the way."""
+    path = Path(text).expanduser()
+    for folder in (path, *path.parents):
+        if folder.exists():
+            if not folder.is_dir():
+                raise argparse.ArgumentTypeError(f"{folder} is a file, not a folder")
+            break
+    return path
+
+
+def _output_file(text: str) -> Path:
+    """A file to write, in a folder that exists."""
+    path = Path(text).expanduser()
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is a folder, not a file")
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"folder {path.parent} does not exist")
+    return path
 
 
 def _parse_q(text: str) -> np.ndarray:
@@ -84,6 +178,19 @@ def _bench_folder(args: argparse.Namespace, default: Path | None) -> tuple[Path,
     return folder, args.resume is not None
 
 
+def _trusting(suite: Suite) -> Suite:
+    """``suite`` with its stable-baselines3 models given by path allowed to unpickle."""
+    from dataclasses import replace
+
+    from pkm_gym.benchmarks.episode import trusted
+
+    return replace(
+        suite,
+        controllers=tuple(map(trusted, suite.controllers)),
+        extra_controllers=tuple(map(trusted, suite.extra_controllers)),
+    )
+
+
 def _bench(args: argparse.Namespace) -> int:
     import shlex
     import signal
@@ -105,6 +212,8 @@ def _bench(args: argparse.Namespace) -> int:
 
         import_ray()
     suites = _suites(args, folder if resume else None)
+    if args.trust_model:
+        suites = [_trusting(suite) for suite in suites]
     result = bench(
         folder,
         suites,
@@ -167,11 +276,13 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _video(args: argparse.Namespace) -> int:
+    from pkm_gym.benchmarks.episode import trusted
     from pkm_gym.benchmarks.suites import ad_hoc_suite
     from pkm_gym.benchmarks.video_episode import record_video
 
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", str(args.seed))
-    record = record_video(suite, args.controller, args.seed, args.out, args.fps)
+    spec = trusted(args.controller) if args.trust_model else args.controller
+    record = record_video(suite, spec, args.seed, args.out, args.fps)
     outcome = "solved" if record["success"] else f"failed ({record['failure']})"
     print(
         f"{record['suite']}, {args.controller}, seed {args.seed}: {outcome} in "
@@ -206,15 +317,27 @@ def _add_env_arguments(parser: argparse.ArgumentParser, seeds: bool) -> None:
         "--env", required=not seeds, help="env id, e.g. pkm_gym/Puma560EyeToHand-v0"
     )
     parser.add_argument(
-        "--env-kwargs", default="", help="env kwargs as JSON, e.g. '{\"n_joints\": 3}'"
+        "--env-kwargs",
+        type=_env_kwargs_text,
+        default="",
+        help="env kwargs as JSON, e.g. '{\"n_joints\": 3}'",
     )
     if seeds:
-        parser.add_argument("--seeds", help="seeds: 0-99, or 1,5,9 (default 0-9)")
+        parser.add_argument("--seeds", type=_seed_text, help="seeds: 0-99, or 1,5,9 (default 0-9)")
+
+
+def _add_trust_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--trust-model",
+        action="store_true",
+        help="allow stable-baselines3 pickle files (.zip, .pkl), which run any code they "
+        "hold: only for models from a trusted source",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pkm-gym`` and its subcommands."""
-    parser = argparse.ArgumentParser(prog="pkm-gym", description=__doc__)
+    parser = _Parser(prog="pkm-gym", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
     render = commands.add_parser(
         "render-model",
@@ -222,7 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     render.add_argument("--robot", choices=sorted(ROBOTS), default="puma560")
     render.add_argument("--camera", choices=CAMERAS, default="fixed_cam")
-    render.add_argument("--out", type=Path, required=True, help="PNG file to write")
+    render.add_argument("--out", type=_output_file, required=True, help="PNG file to write")
     render.add_argument(
         "--q",
         type=_parse_q,
@@ -242,7 +365,9 @@ def build_parser() -> argparse.ArgumentParser:
         "demo",
         help="one PKM episode on the 6-joint PUMA 560 (fixed camera): video and plots",
     )
-    demo.add_argument("--out", type=Path, default=Path("pkm-gym-demo"), help="output folder")
+    demo.add_argument(
+        "--out", type=_output_folder, default=Path("pkm-gym-demo"), help="output folder"
+    )
     demo.add_argument("--seed", type=int, default=1, help="task seed")
     demo.add_argument("--gif", action="store_true", help="also write demo.gif")
     demo.set_defaults(handler=_demo)
@@ -264,7 +389,9 @@ def build_parser() -> argparse.ArgumentParser:
         "with parameters as pkm[law=gradient,gain=0.5]; replaces each suite's list "
         f"(default: the suite file's; with --env, {DEFAULT_CONTROLLERS})",
     )
-    bench.add_argument("--out", type=Path, default=None, help="output folder (new or empty)")
+    bench.add_argument(
+        "--out", type=_output_folder, default=None, help="output folder (new or empty)"
+    )
     again = bench.add_mutually_exclusive_group()
     again.add_argument(
         "--resume",
@@ -276,7 +403,9 @@ def build_parser() -> argparse.ArgumentParser:
         "(with its own suites unless --suite or --env is given)",
     )
     again.add_argument("--force", action="store_true", help="replace the previous run in --out")
-    bench.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    bench.add_argument(
+        "--workers", type=_at_least_one, default=None, help="local processes (default: cores)"
+    )
     bench.add_argument(
         "--backend", choices=("local", "ray"), default=None, help="local (default) or ray"
     )
@@ -285,6 +414,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--config", type=Path, default=None, help="preferences file (default: ./pkm-gym.toml)"
     )
     bench.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_trust_argument(bench)
     bench.set_defaults(handler=_bench)
 
     report = commands.add_parser(
@@ -297,9 +427,11 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--algo", choices=("sac", "ppo"), required=True)
     _add_env_arguments(train, seeds=False)
     train.add_argument("--steps", type=int, required=True, help="env steps to train for")
-    train.add_argument("--out", type=Path, required=True, help="output folder")
+    train.add_argument("--out", type=_output_folder, required=True, help="output folder")
     train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--max-wall-s", type=float, default=None, help="stop after this long")
+    train.add_argument(
+        "--max-wall-s", type=_non_negative, default=None, help="stop after this long"
+    )
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(handler=_train)
 
@@ -307,12 +439,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_env_arguments(video, seeds=False)
     video.add_argument("--controller", default="pkm", help="controller spec (see bench)")
     video.add_argument("--seed", type=int, default=0, help="task seed")
-    video.add_argument("--out", type=Path, required=True, help="FILE.mp4 or FILE.gif")
-    video.add_argument("--fps", type=float, default=None, help="default: the env's")
+    video.add_argument("--out", type=_output_file, required=True, help="FILE.mp4 or FILE.gif")
+    video.add_argument("--fps", type=_positive, default=None, help="default: the env's")
+    _add_trust_argument(video)
     video.set_defaults(handler=_video)
 
     perf = commands.add_parser("perf", help="throughput side by side: env, bare loop, Reacher")
-    perf.add_argument("--out", type=Path, default=Path("perf.json"), help="JSON file to write")
+    perf.add_argument(
+        "--out", type=_output_file, default=Path("perf.json"), help="JSON file to write"
+    )
     perf.add_argument("--quick", action="store_true", help="few steps (a smoke run)")
     perf.add_argument("--quiet", action="store_true", help="no progress bar")
     perf.set_defaults(handler=_perf)
@@ -320,21 +455,51 @@ def build_parser() -> argparse.ArgumentParser:
     figures = commands.add_parser(
         "figures", help="the report's figures from these models, each with its measured check"
     )
-    figures.add_argument("--out", type=Path, default=Path("docs/figures"), help="output folder")
+    figures.add_argument(
+        "--out", type=_output_folder, default=Path("docs/figures"), help="output folder"
+    )
     figures.add_argument("--quick", action="store_true", help="coarse sampling (a smoke run)")
     figures.set_defaults(handler=_figures)
+    for command in commands.choices.values():
+        command.add_argument("--debug", action="store_true", help="show an error's traceback")
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``pkm-gym``; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _check_env(args: argparse.Namespace) -> None:
+    """Make the env that ``--env`` and ``--env-kwargs`` name once, so that an unknown or
+    bad option is a usage error before anything runs."""
+    if getattr(args, "env", None) is None:
+        return
+    import gymnasium as gym
+
+    from pkm_gym.benchmarks.suites import check_env_id
+
+    check_env_id(args.env)
     try:
+        gym.make(args.env, **json.loads(args.env_kwargs or "{}")).close()
+    except (TypeError, ValueError) as error:  # the env's errors for unknown and bad options
+        raise ValueError(f"--env-kwargs: {error}") from error
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``pkm-gym``: returns 0, or exits with one line on stderr, status 2
+    for bad arguments or values and 1 when the run fails (``--debug`` shows the
+    traceback instead)."""
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:  # argparse would name pkm-gym, not the subcommand, for these
+        given = " ".join(unknown)
+        parser.exit(2, f"{parser.prog} {args.command}: error: unrecognized arguments: {given}\n")
+    try:
+        _check_env(args)
         return args.handler(args)
-    except ValueError as error:
-        parser.error(str(error))
-    return 2
+    except Exception as error:
+        if args.debug:
+            raise
+        usage = isinstance(error, ValueError)
+        message = str(error) if usage or isinstance(error, OSError) else repr(error)
+        line = f"{parser.prog} {args.command}: error: {_one_line(message)}"
+        parser.exit(2 if usage else 1, line + "\n")
 
 
 if __name__ == "__main__":
