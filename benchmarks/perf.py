@@ -1,8 +1,9 @@
 """Throughput, measured side by side in one process: the bare kinematics-and-projection
 loop (the physical limit of a model-feature step), pkm-gym's env.step in its modes,
 Gymnasium's Reacher-v5, a bare MuJoCo render, the PKM controller's act() and
-gym.make_vec. Repetitions are interleaved so that load on the machine hits every case
-alike; figures are medians over the repetitions."""
+gym.make_vec (sync, async and the native vector env). Repetitions are interleaved so
+that load on the machine hits every case alike; figures are medians over the
+repetitions."""
 
 from __future__ import annotations
 
@@ -38,6 +39,18 @@ TARGETS = {
         "bare_render",
         1 / 1.25,
         "image env.step rate / bare render rate (a step at most 1.25 renders)",
+    ),
+    "native_vs_reacher": (
+        "native_1024",
+        "reacher",
+        30.0,
+        "native vector env rate, 1024 arms / Reacher-v5 rate",
+    ),
+    "native_vs_async": (
+        "native_1024",
+        "vec_2",
+        100.0,
+        "native vector env rate, 1024 arms / gym.make_vec async rate (2 workers)",
     ),
     "pkm_act_vs_step": (
         "pkm_act",
@@ -137,16 +150,20 @@ def pkm_loop() -> Runner:
     return run
 
 
-def vector_runner(num_envs: int) -> Runner:
-    envs = gym.make_vec(PUMA, num_envs=num_envs, vectorization_mode="async")
+def vector_runner(num_envs: int, mode: str = "async") -> Runner:
+    """``gym.make_vec`` of the 6-joint PUMA (``mode``: "async", "sync" or
+    "vector_entry_point", the native vector env); a unit is one arm's env step. A
+    repetition runs at least one batch step; its time is scaled to ``steps`` units."""
+    envs = gym.make_vec(PUMA, num_envs=num_envs, vectorization_mode=mode)
     envs.reset(seed=0)
     actions = [np.stack([a] * num_envs) for a in _alternating_actions(6)]
 
     def run(steps: int) -> dict[str, float]:
+        batches = max(1, steps // num_envs)
         start = time.perf_counter()
-        for i in range(steps // num_envs):  # steps: a multiple of num_envs
+        for i in range(batches):
             envs.step(actions[i % 64])
-        return {"step": time.perf_counter() - start}
+        return {"step": (time.perf_counter() - start) * steps / (batches * num_envs)}
 
     return run
 
@@ -199,6 +216,21 @@ def cases() -> list[Case]:
         Case("pkm_step", "env.step in the same PKM loop", pkm_loop, 5000, "step"),
         Case("vec_1", "gym.make_vec async, 1 worker (env steps)", lambda: vector_runner(1), 4000),
         Case("vec_2", "gym.make_vec async, 2 workers (env steps)", lambda: vector_runner(2), 4000),
+        Case(
+            "vec_sync_64",
+            "gym.make_vec sync, 64 envs (arm steps)",
+            lambda: vector_runner(64, "sync"),
+            6400,
+        ),
+        *(
+            Case(
+                f"native_{n}",
+                f"native vector env, {n} arms (arm steps)",
+                lambda n=n: vector_runner(n, "vector_entry_point"),
+                steps,
+            )
+            for n, steps in ((1, 4000), (64, 32_000), (1024, 102_400), (8192, 163_840))
+        ),
     ]
 
 
