@@ -12,7 +12,7 @@ import signal
 import sys
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from multiprocessing import get_context
 from multiprocessing.connection import Connection, wait
 from types import TracebackType
@@ -141,7 +141,7 @@ class LocalPool:
                     continue
                 yield from self._recover(worker, queue, retried)
 
-    def _receive(self, worker: _Worker) -> Iterator[dict[str, Any]]:
+    def _receive(self, worker: _Worker) -> Generator[dict[str, Any], None, bool]:
         """Yield the records ``worker`` has sent; False once its pipe has closed."""
         while worker.connection.poll():
             try:
@@ -159,12 +159,12 @@ class LocalPool:
     ) -> Iterator[dict[str, Any]]:
         """Requeue a dead worker's jobs, its running one once only, and replace it."""
         dead.stop()
-        running = dead.jobs.popleft()
+        running = dead.jobs.popleft() if dead.jobs else None  # None: it died between jobs
         queue.extendleft(reversed(dead.jobs))
         if running in retried:
             name, spec, seed = running
             yield crash_record(next(s for s in self.suites if s.name == name), spec, seed)
-        else:
+        elif running is not None:
             retried.add(running)
             queue.appendleft(running)
         index = self.workers.index(dead)
