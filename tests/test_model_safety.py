@@ -1,0 +1,178 @@
+"""Model files cannot run code: shipped models load from the package in a format that holds
+no pickle (and give the actions the original SB3 zips gave), a doctored SB3 zip or
+VecNormalize pickle is refused unless trusted and never run by default, a file in the
+working directory cannot stand in for a shipped model, and a model runs only on the env
+it was trained for."""
+
+from __future__ import annotations
+
+import base64
+import json
+import pickle
+import shutil
+import zipfile
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from pkm_gym.controllers.shipped_models import MODELS_DIR, shipped_models  # noqa: E402
+
+from pkm_gym import controllers  # noqa: E402
+from pkm_gym.cli import main  # noqa: E402
+
+REFERENCE = Path(__file__).parent / "data" / "shipped_model_actions.npz"
+SAC_3J = "puma560_eye_to_hand_3j_sac"
+OBS_KEYS = ("achieved_goal", "desired_goal", "observation")
+
+
+class Payload:
+    """Unpickling this writes ``path``: what a doctored model file would do instead."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):
+        return exec, (f"open({str(self.path)!r}, 'w').write('ran')",)
+
+
+def doctored_zip(path: Path, marker: Path) -> Path:
+    """An SB3 model file whose pickled ``policy_class`` entry runs ``Payload``."""
+    serialized = base64.b64encode(pickle.dumps(Payload(marker))).decode()
+    data = {"policy_class": {":type:": "<class 'type'>", ":serialized:": serialized}}
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("data", json.dumps(data))
+        archive.writestr("_stable_baselines3_version", "2.9.2")
+    return path
+
+
+def doctored_folder(folder: Path, marker: Path) -> Path:
+    """A folder laid out as ``pkm-gym train --out`` leaves SB3's files, all doctored."""
+    folder.mkdir(parents=True, exist_ok=True)
+    doctored_zip(folder / "model.zip", marker)
+    (folder / "model_vecnormalize.pkl").write_bytes(pickle.dumps(Payload(marker)))
+    return folder
+
+
+def env_of(name: str, **changes) -> gym.Env:
+    record = json.loads((MODELS_DIR / name / "training.json").read_text())
+    return gym.make(record["env_id"], **{**record["env_kwargs"], **changes})
+
+
+@pytest.fixture
+def marker(tmp_path) -> Path:
+    return tmp_path / "payload-ran"
+
+
+def test_the_payload_is_real(tmp_path, marker) -> None:
+    pickle.loads(pickle.dumps(Payload(marker)))
+    assert marker.read_text() == "ran"
+
+
+def test_shipped_models_hold_no_pickle_and_load_without_unpickling(monkeypatch) -> None:
+    assert set(shipped_models()) == {
+        SAC_3J,
+        "puma560_eye_to_hand_3j_ppo",
+        "puma560_eye_to_hand_6j_sac",
+    }
+    files = {path.suffix for path in MODELS_DIR.rglob("*") if path.is_file()}
+    assert files == {".json", ".safetensors", ".csv", ".png"}
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a shipped model was unpickled")
+
+    envs = {name: env_of(name) for name in shipped_models()}
+    for name, env in envs.items():  # first with no patch: torch imports some modules lazily
+        controllers.make(f"sb3:{name}", env)
+    for target in ("pickle.load", "pickle.loads", "torch.load", "cloudpickle.loads"):
+        monkeypatch.setattr(target, refuse)
+    for name, env in envs.items():
+        assert controllers.make(f"sb3:{name}", env).policy is not None
+
+
+@pytest.mark.parametrize("name", sorted(shipped_models()))
+def test_shipped_models_act_as_the_original_zips(name) -> None:
+    """Reference actions of the SB3 zips the models were trained to, recorded on these
+    observations before the zips were converted and removed."""
+    reference = np.load(REFERENCE)
+    controller = controllers.make(f"sb3:{name}", env_of(name))
+    expected = reference[f"{name}/actions"]
+    assert len(expected) >= 10
+    for index, action in enumerate(expected):
+        obs = {key: reference[f"{name}/{key}"][index] for key in OBS_KEYS}
+        np.testing.assert_array_equal(controller.act(obs, {}), action)
+
+
+def test_doctored_zip_is_refused_unless_trusted_and_never_run(tmp_path, marker) -> None:
+    env = env_of(SAC_3J)
+    model = doctored_zip(tmp_path / "model.zip", marker)
+    folder = doctored_folder(tmp_path / "run", marker)
+    for spec in (f"sb3:{model}", f"sb3:{folder}", f"sb3:{folder}/model.zip"):
+        with pytest.raises(ValueError, match="pickle file.*--trust-model"):
+            controllers.make(spec, env)
+    assert not marker.exists()
+    with pytest.raises(ValueError):  # trust: the file is unpickled, and so runs
+        controllers.make(f"sb3:{model}", env, trust=True)
+    assert marker.read_text() == "ran"
+
+
+def test_doctored_pickles_beside_safe_files_are_never_read(tmp_path, marker) -> None:
+    folder = tmp_path / "mine"
+    shutil.copytree(MODELS_DIR / SAC_3J, folder)
+    doctored_folder(folder, marker)
+    controller = controllers.make(f"sb3:{folder}", env_of(SAC_3J))
+    obs, info = controller.env.reset(seed=0)
+    controller.reset(obs, info)
+    assert controller.env.action_space.contains(controller.act(obs, info))
+    assert not marker.exists()
+
+
+def test_working_directory_cannot_shadow_a_shipped_model(tmp_path, marker, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    doctored_zip(tmp_path / SAC_3J, marker)
+    doctored_folder(tmp_path / "puma560_eye_to_hand_3j_ppo", marker)
+    for name in (SAC_3J, "puma560_eye_to_hand_3j_ppo"):
+        controller = controllers.make(f"sb3:{name}", env_of(name), trust=True)
+        assert controller.path == MODELS_DIR / name
+    with pytest.raises(ValueError, match=r"no shipped model 'mine'.*\./mine"):
+        controllers.make("sb3:mine", env_of(SAC_3J))
+    assert not marker.exists()
+
+
+def test_a_model_runs_only_on_the_env_it_was_trained_for() -> None:
+    with pytest.raises(ValueError, match="n_joints=3; this env has n_joints=6"):
+        controllers.make(f"sb3:{SAC_3J}", env_of(SAC_3J, n_joints=6))
+    with pytest.raises(ValueError, match="max_step=0.05; this env has max_step=0.1"):
+        controllers.make(f"sb3:{SAC_3J}", env_of(SAC_3J, max_step=0.1))
+    js10 = gym.make("pkm_gym/Js10EyeToHand-v0", n_joints=3)
+    with pytest.raises(
+        ValueError, match="trained on pkm_gym/Puma560EyeToHand-v0, not pkm_gym/Js10"
+    ):
+        controllers.make(f"sb3:{SAC_3J}", js10)
+    # The task distribution, scoring and noise may differ.
+    changes = {"start_within_rad": 0.3, "pixel_noise": 0.5, "privileged_info": True}
+    env = gym.make("pkm_gym/Puma560EyeToHand-v0", n_joints=3, **changes)
+    assert controllers.make(f"sb3:{SAC_3J}", env).policy is not None
+
+
+@pytest.mark.parametrize("command", ["bench", "video"])
+def test_commands_refuse_a_doctored_model_unless_trusted(tmp_path, marker, capsys, command):
+    model = doctored_zip(tmp_path / "model.zip", marker)
+    env = ["--env", "pkm_gym/Puma560EyeToHand-v0", "--env-kwargs", '{"n_joints": 3}']
+    if command == "bench":
+        argv = ["bench", *env, "--seeds", "0", "--controllers", f"sb3:{model}", "--quiet"]
+        argv += ["--out", str(tmp_path / "run")]
+    else:
+        argv = ["video", *env, "--controller", f"sb3:{model}", "--out", str(tmp_path / "v.mp4")]
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    line = capsys.readouterr().err.strip()
+    assert exit_info.value.code == 2 and "\n" not in line
+    assert "--trust-model" in line and "Traceback" not in line
+    assert not marker.exists()
+    with pytest.raises(SystemExit):  # trusted: unpickled (it then is no model)
+        main([*argv, "--trust-model"])
+    assert marker.read_text() == "ran"
