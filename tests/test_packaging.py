@@ -39,7 +39,9 @@ def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
     assert "pkm_gym/controllers/rl_hyperparams.toml" in names
     assert "pkm_gym/py.typed" in names
     for model in ("3j_sac", "3j_ppo", "6j_sac"):
-        assert f"pkm_gym/controllers/models/puma560_eye_to_hand_{model}/model.zip" in names
+        folder = f"pkm_gym/controllers/models/puma560_eye_to_hand_{model}"
+        for name in ("policy.json", "policy.safetensors", "vecnormalize.json", "training.json"):
+            assert f"{folder}/{name}" in names
 
     target = tmp_path / "site"
     subprocess.run(
