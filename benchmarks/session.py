@@ -34,7 +34,8 @@ def bench(
 ) -> RunResult:
     """Run ``suites`` into ``folder`` (see ``run_folder.prepare_folder`` for ``resume``
     and ``force``); ValueError, with nothing written, for bad controllers, folders or
-    resumed suites, and for a write that fails mid-run (the records so far stay)."""
+    resumed suites; OSError saying how to resume for a write that fails mid-run (the
+    records so far stay)."""
     check_controllers(suites)
     prepare_folder(folder, resume, force)
     plan = plan_run(suites, folder / EPISODES)
@@ -52,10 +53,10 @@ def bench(
         result = run_plan(plan, workers, backend, address, progress)
     except OSError as error:
         recorded = len(read_records(plan.path))
-        raise ValueError(
-            f"cannot write {plan.path} ({error.strerror}); {recorded} episodes are recorded: "
+        raise OSError(
+            f"cannot write {plan.path} ({error.strerror}); episodes recorded so far: {recorded}; "
             f"make room and resume with pkm-gym bench --resume {folder}"
-        ) from None
+        ) from error
     records = read_records(plan.path)
     if records:
         write_report(records, folder)

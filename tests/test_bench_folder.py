@@ -129,3 +129,30 @@ def test_bench_help_names_the_preferences_file(capsys) -> None:
     with pytest.raises(SystemExit):
         main(["bench", "--help"])
     assert "pkm-gym.toml" in capsys.readouterr().out
+
+
+def test_a_full_disk_keeps_the_records_and_says_how_to_resume(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    import errno
+
+    from pkm_gym.benchmarks.records import RecordWriter
+
+    append = RecordWriter.append
+
+    def append_until_full(writer: RecordWriter, record: dict) -> None:
+        if record["seed"] == 1:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        append(writer, record)
+
+    monkeypatch.setattr(RecordWriter, "append", append_until_full)
+    folder = tmp_path / "run"
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", *TINY, "--out", str(folder)])
+    assert exit_info.value.code == 1
+    error = capsys.readouterr().err
+    assert "No space left on device); episodes recorded so far: 1" in error
+    assert f"resume with pkm-gym bench --resume {folder}" in error
+    monkeypatch.undo()
+    assert main(["bench", "--resume", str(folder), "--quiet"]) == 0
+    assert [r["seed"] for r in read_records(folder / EPISODES)] == [0, 1]
