@@ -12,6 +12,7 @@ import numpy as np
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.joint_limits import step_within_limits
 from pkm_gym.controllers.step_laws import gauss_newton_step
+from pkm_gym.controllers.visibility import visible_rows
 
 
 def feature_vector(info: dict[str, Any], key: str = "features_px") -> np.ndarray:
@@ -63,13 +64,28 @@ class Controller(ABC):
         q_norm = np.asarray(obs["observation"][n_features : n_features + self.n_joints], float)
         return self._q_low + (q_norm + 1.0) * (self._q_high - self._q_low) / 2.0
 
+    def visible_rows(self, obs: dict[str, np.ndarray]) -> np.ndarray | None:
+        """Feature rows (2k,) measured in ``obs``, or None when all are (a hidden
+        feature's row holds its last value; ``controllers.visibility``)."""
+        return visible_rows(obs, self.n_joints)
+
     def to_action(self, dq: np.ndarray) -> np.ndarray:
         """Action in [-1, 1] (float32) for a joint displacement ``dq`` (rad), scaled down
         with its direction kept when it exceeds the bound."""
         return (fit_to_step(dq, self.max_step) / self.max_step).astype(np.float32)
 
-    def limited_step(self, law, jacobian: np.ndarray, error: np.ndarray, q: np.ndarray):
-        """``law(J, e)`` solved again without the joints blocked at a limit (rad)."""
+    def limited_step(
+        self,
+        law,
+        jacobian: np.ndarray,
+        error: np.ndarray,
+        q: np.ndarray,
+        rows: np.ndarray | None = None,
+    ):
+        """``law(J, e)`` solved again without the joints blocked at a limit (rad), on
+        the feature ``rows`` only (None: all)."""
+        if rows is not None:
+            jacobian, error = jacobian[rows], error[rows]
         return step_within_limits(law, jacobian, error, q, self._q_low, self._q_high)
 
     def exploring_move(
@@ -79,12 +95,14 @@ class Controller(ABC):
         q: np.ndarray,
         damping: float,
         progress: bool,
+        rows: np.ndarray | None = None,
     ) -> np.ndarray | None:
-        """Record what the last exploratory move measured, then the next move (rad), or
-        None once exploration is done. With ``progress`` the move also carries the damped
-        Gauss-Newton step on the joints measured so far (within the limits and the
-        action bound), so that exploring heads for the goal."""
-        exploration.observe(feature_vector(info), q)
+        """Record what the last exploratory move measured (the feature ``rows``; None:
+        all), then the next move (rad), or None once exploration is done. With
+        ``progress`` the move also carries the damped Gauss-Newton step on the joints
+        measured so far (within the limits and the action bound, on the measured rows),
+        so that exploring heads for the goal."""
+        exploration.observe(feature_vector(info), q, rows)
         if exploration.done:
             return None
         joints = exploration.explored()
@@ -94,7 +112,7 @@ class Controller(ABC):
         columns[:, joints] = exploration.partial_jacobian()
         error = feature_vector(info, "goal_px") - feature_vector(info)
         law = partial(gauss_newton_step, damping=damping)
-        step = fit_to_step(self.limited_step(law, columns, error, q), self.max_step)
+        step = fit_to_step(self.limited_step(law, columns, error, q, rows), self.max_step)
         return exploration.next_move(step)
 
     def log(self, event: str) -> None:

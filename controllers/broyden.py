@@ -12,6 +12,7 @@ import numpy as np
 from pkm_gym.controllers.base import Controller, feature_vector
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.step_laws import gauss_newton_step
+from pkm_gym.controllers.visibility import common_rows
 
 
 def broyden_update(
@@ -32,6 +33,10 @@ class BroydenController(Controller):
     (0, 1]), min_move (rad: moves shorter than this do not update J, since their feature
     change is mostly higher-order terms and noise), explore_step, explore_return and
     explore_progress as for ``pkm``; like pkm's, exploration keeps the features in view.
+    Hidden features (``on_lost="continue"``): the update changes only the rows measured
+    before and after the move, steps solve on the measured rows, and a feature that
+    reappears without a measured row of J (hidden while exploring) starts a new
+    exploration.
     """
 
     name = "broyden"
@@ -64,26 +69,42 @@ class BroydenController(Controller):
     def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
         self.phase = "explore"
         self.jacobian_estimate = None
-        self.exploration.start(feature_vector(info), self.joint_angles(obs))
-        self._previous: tuple[np.ndarray, np.ndarray] | None = None
+        self.exploration.start(feature_vector(info), self.joint_angles(obs), self.visible_rows(obs))
+        self._previous: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None = None
+        self._unmeasured = np.zeros(len(feature_vector(info)), dtype=bool)
 
     def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
         s, q = feature_vector(info), self.joint_angles(obs)
+        rows = self.visible_rows(obs)
         if self.phase == "explore":
             move = self.exploring_move(
-                self.exploration, info, q, self.damping, self.explore_progress
+                self.exploration, info, q, self.damping, self.explore_progress, rows
             )
             if move is not None:
                 return self.to_action(move)
             self.jacobian_estimate = self.exploration.jacobian()
+            self._unmeasured = self.exploration.unmeasured()
             self.phase = "servo"
         elif self._previous is not None:
             w = q - self._previous[1]
             if np.linalg.norm(w) > self.min_move:
-                self.jacobian_estimate = broyden_update(
-                    self.jacobian_estimate, w, s - self._previous[0], self.rate
-                )
-        self._previous = (s, q)
+                self._update(w, s - self._previous[0], common_rows(self._previous[2], rows))
+        if self._unmeasured.any() and (rows is None or (rows & self._unmeasured).any()):
+            self.log("feature reappeared: re-explore")
+            self.phase = "explore"
+            self._unmeasured[:] = False
+            self.exploration.start(s, q, rows)
+            return self.to_action(self.exploration.next_move())
+        self._previous = (s, q, rows)
         error = feature_vector(info, "goal_px") - s
         law = partial(gauss_newton_step, gain=self.gain, damping=self.damping)
-        return self.to_action(self.limited_step(law, self.jacobian_estimate, error, q))
+        return self.to_action(self.limited_step(law, self.jacobian_estimate, error, q, rows))
+
+    def _update(self, w: np.ndarray, ds: np.ndarray, rows: np.ndarray | None) -> None:
+        """Broyden update of the rows measured at both ends of move ``w`` (None: all)."""
+        if rows is None:
+            self.jacobian_estimate = broyden_update(self.jacobian_estimate, w, ds, self.rate)
+            return
+        self.jacobian_estimate[rows] = broyden_update(
+            self.jacobian_estimate[rows], w, ds[rows], self.rate
+        )

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 from pkm_gym.controllers.view_keeping import border_distance
+from pkm_gym.controllers.visibility import common_rows
 
 
 class Exploration:
@@ -15,6 +16,10 @@ class Exploration:
     return). Every move, return moves included, is one pair (measured joint displacement
     w, feature change ds), and J is the least-squares fit of ds = J w over all pairs, so
     clipping at a limit or imperfect tracking is measured rather than assumed.
+
+    Feature rows hidden at either end of a move (``rows`` masks, see
+    ``controllers.visibility``) are fitted from the other moves only; a row whose
+    remaining moves do not span every joint is ``unmeasured``.
 
     Given ``image_size``, exploration also keeps the features in view: a perturbation is
     shortened so that the largest image shift per radian measured so far moves no point
@@ -45,16 +50,20 @@ class Exploration:
         self._awaiting = False  # a move was issued and its outcome not yet observed
         self._moves: list[np.ndarray] = []
         self._changes: list[np.ndarray] = []
+        self._valid: list[np.ndarray | None] = []  # rows measured at both ends; None: all
         self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._last_rows: np.ndarray | None = None
         self._signs = np.ones(self.n_joints)
 
-    def start(self, s: np.ndarray, q: np.ndarray) -> None:
-        """Begin at features ``s`` (px) and joint angles ``q`` (rad)."""
+    def start(self, s: np.ndarray, q: np.ndarray, rows: np.ndarray | None = None) -> None:
+        """Begin at features ``s`` (px) and joint angles ``q`` (rad), the rows ``rows``
+        measured (None: all)."""
         q = np.asarray(q, float)
         self._pending, self._undo, self._undoing = list(range(self.n_joints)), None, False
         self._awaiting = False
-        self._moves, self._changes = [], []
+        self._moves, self._changes, self._valid = [], [], []
         self._last = (np.asarray(s, float).copy(), q.copy())
+        self._last_rows = rows
         self._signs = np.where(self.q_high - q >= q - self.q_low, 1.0, -1.0)
 
     @property
@@ -69,9 +78,39 @@ class Exploration:
         """Least-squares columns (m, len(explored)) px/rad of the explored joints, from
         the moves so far (which touch no other joint)."""
         joints = self.explored()
-        moves, changes = np.array(self._moves), np.array(self._changes)
-        solution, *_ = np.linalg.lstsq(moves[:, joints], changes, rcond=None)
+        return self._fit(np.array(self._moves)[:, joints])
+
+    def _validity(self) -> np.ndarray | None:
+        """(moves, m) mask of the rows each move measured, or None when all were."""
+        if all(valid is None for valid in self._valid):
+            return None
+        m = len(self._changes[0])
+        return np.array([np.ones(m, bool) if v is None else v for v in self._valid])
+
+    def _fit(self, moves: np.ndarray) -> np.ndarray:
+        """Least-squares J (m, columns of ``moves``) of ds = J w; each row partly hidden
+        is fitted from the moves that measured it (zero where none did)."""
+        changes = np.array(self._changes)
+        solution, *_ = np.linalg.lstsq(moves, changes, rcond=None)
+        validity = self._validity()
+        if validity is not None:
+            for row in np.flatnonzero(~validity.all(axis=0)):
+                keep = validity[:, row]
+                solution[:, row] = 0.0
+                if keep.any():
+                    fit, *_ = np.linalg.lstsq(moves[keep], changes[keep, row], rcond=None)
+                    solution[:, row] = fit
         return solution.T
+
+    def unmeasured(self) -> np.ndarray:
+        """Mask (m,) of the rows whose measured moves do not span every joint: their
+        Jacobian rows are not known from this exploration."""
+        validity = self._validity()
+        if validity is None:
+            return np.zeros(len(self._changes[0]) if self._changes else 0, dtype=bool)
+        moves = np.array(self._moves)
+        ranks = [np.linalg.matrix_rank(moves[keep]) if keep.any() else 0 for keep in validity.T]
+        return np.array(ranks) < self.n_joints
 
     def next_move(self, progress: np.ndarray | None = None) -> np.ndarray:
         """The joint displacement (rad) to command now. ``progress`` (rad, nonzero only
@@ -100,7 +139,7 @@ class Exploration:
             return self.delta
         shifts = [
             np.max(np.linalg.norm(ds.reshape(-1, 2), axis=1)) / max(np.max(np.abs(w)), 1e-12)
-            for w, ds in zip(self._moves, self._changes, strict=True)
+            for w, ds in zip(self._moves, self._measured_changes(), strict=True)
         ]
         room = float(np.min(border_distance(self._last[0], self.image_size)))
         largest_shift = max(shifts) * self.delta
@@ -108,9 +147,17 @@ class Exploration:
             return self.delta
         return self.delta * max(room / 2, 0.0) / largest_shift or self.delta / 10
 
-    def observe(self, s: np.ndarray, q: np.ndarray) -> None:
-        """Record the features (px) and joint angles (rad) reached by the last move (none
-        when no move was issued since ``start`` or the last ``observe``)."""
+    def _measured_changes(self) -> list[np.ndarray]:
+        """The feature changes (px), zero in the rows a move did not measure."""
+        return [
+            ds if valid is None else np.where(valid, ds, 0.0)
+            for ds, valid in zip(self._changes, self._valid, strict=True)
+        ]
+
+    def observe(self, s: np.ndarray, q: np.ndarray, rows: np.ndarray | None = None) -> None:
+        """Record the features (px) and joint angles (rad) reached by the last move, the
+        rows ``rows`` measured (None: all); nothing when no move was issued since
+        ``start`` or the last ``observe``."""
         if self._last is None:
             raise RuntimeError("call start() before observe()")
         if not self._awaiting:
@@ -120,7 +167,9 @@ class Exploration:
         move = q - self._last[1]
         self._moves.append(move)
         self._changes.append(s - self._last[0])
+        self._valid.append(common_rows(self._last_rows, rows))
         self._last = (s.copy(), q.copy())
+        self._last_rows = rows
         near_border = (
             self.image_size is not None
             and np.min(border_distance(s, self.image_size)) < self.border_px
@@ -130,8 +179,6 @@ class Exploration:
 
     def jacobian(self) -> np.ndarray:
         """Least-squares Jacobian (m, n) px/rad from the recorded moves."""
-        moves, changes = np.array(self._moves), np.array(self._changes)
-        if len(moves) == 0:
+        if not self._moves:
             raise RuntimeError("no exploratory moves recorded")
-        solution, *_ = np.linalg.lstsq(moves, changes, rcond=None)
-        return solution.T
+        return self._fit(np.array(self._moves))

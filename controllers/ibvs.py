@@ -14,7 +14,8 @@ from pkm_gym.controllers.step_laws import gauss_newton_step
 
 class IBVSExactController(Controller):
     """dq = gain J^+ (s_f - s) with the exact Jacobian at the current configuration
-    (``info["privileged_jacobian"]``), scaled into the action bound."""
+    (``info["privileged_jacobian"]``), scaled into the action bound; on the measured
+    feature rows only when some are hidden (``on_lost="continue"``)."""
 
     name = "ibvs-exact"
     privileged = True
@@ -40,8 +41,8 @@ class IBVSExactController(Controller):
     def _servo_step(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
         error = feature_vector(info, "goal_px") - feature_vector(info)
         law = partial(gauss_newton_step, gain=self.gain, damping=self.damping)
-        step = self.limited_step(law, self.jacobian_estimate, error, self.joint_angles(obs))
-        return self.to_action(step)
+        q, rows = self.joint_angles(obs), self.visible_rows(obs)
+        return self.to_action(self.limited_step(law, self.jacobian_estimate, error, q, rows))
 
 
 class IBVSGoalController(IBVSExactController):

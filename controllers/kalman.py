@@ -8,6 +8,10 @@ gives the report's choice. They are apart because the two blocks have different 
 (px^2 and (px/rad)^2): noise on the s block makes the filter explain a surprise by a
 drifting s instead of a changed J, so J follows the PKM less closely. Built on
 ``filterpy.kalman.KalmanFilter``.
+
+A feature not measured at a step (hidden: ``visible`` False in its row) is predicted
+but not corrected: its s keeps moving by its row of J times w, and its row of J keeps
+its value while its variance grows.
 """
 
 from __future__ import annotations
@@ -74,11 +78,16 @@ class FeatureJacobianFilter:
         )
         self.kf.P = np.diag(variances)
 
-    def update(self, w: np.ndarray, y: np.ndarray) -> None:
+    def update(self, w: np.ndarray, y: np.ndarray, visible: np.ndarray | None = None) -> None:
         """Predict across joint displacement ``w`` (n,) rad, then correct with the
-        measured features ``y`` (m,) px."""
+        measured features ``y`` (m,) px: the rows ``visible`` (m,) bool, or all (None)."""
         self.kf.predict(F=transition_matrix(w, self.m))
-        self.kf.update(np.asarray(y, dtype=float)[:, None])
+        y = np.asarray(y, dtype=float)
+        if visible is None:
+            self.kf.update(y[:, None])
+        elif visible.any():
+            rows = np.flatnonzero(visible)
+            self.kf.update(y[rows, None], R=self.alpha * np.eye(len(rows)), H=self.kf.H[rows])
 
     @property
     def features(self) -> np.ndarray:
@@ -97,7 +106,9 @@ class DecoupledFeatureJacobianFilter:
     block's covariance follows the same recursion (it depends on w, alpha and the betas,
     not on the measurements). So one (n+1) x (n+1) covariance and gain serve all m
     features: O(m n + n^3) per step instead of O((m n)^3). Matches
-    ``FeatureJacobianFilter`` to rounding (the tests hold it to 1e-12)."""
+    ``FeatureJacobianFilter`` to rounding (the tests hold it to 1e-12). A feature once
+    hidden leaves the shared recursion for a covariance of its own (``_own``), kept
+    for the rest of the episode."""
 
     def __init__(
         self,
@@ -114,6 +125,7 @@ class DecoupledFeatureJacobianFilter:
         self._state = np.zeros((self.m, self.n + 1))  # row j: [s_j, dJ_j/dq]
         self._identity = np.eye(self.n + 1)
         self._covariance = np.eye(self.n + 1)
+        self._own: dict[int, np.ndarray] = {}  # row -> its covariance, once it diverged
 
     def start(self, s: np.ndarray, jacobian: np.ndarray, jacobian_variance: float) -> None:
         """As ``FeatureJacobianFilter.start``."""
@@ -122,19 +134,43 @@ class DecoupledFeatureJacobianFilter:
         self._covariance = np.diag(
             np.concatenate([[self.alpha], np.full(self.n, float(jacobian_variance))])
         )
+        self._own = {}
 
-    def update(self, w: np.ndarray, y: np.ndarray) -> None:
+    def update(self, w: np.ndarray, y: np.ndarray, visible: np.ndarray | None = None) -> None:
         """As ``FeatureJacobianFilter.update``."""
         transition = self._identity.copy()
         transition[0, 1:] = w
         self._state[:, 0] += self._state[:, 1:] @ w
         covariance = transition @ self._covariance @ transition.T + self._noise
+        y = np.asarray(y, float)
+        if visible is None and not self._own:
+            gain, self._covariance = self._correct(covariance)
+            self._state += np.outer(y - self._state[:, 0], gain)
+            return
+        own = {row: transition @ p @ transition.T + self._noise for row, p in self._own.items()}
+        hidden = np.zeros(self.m, bool) if visible is None else ~np.asarray(visible, bool)
+        for row in np.flatnonzero(hidden):
+            own.setdefault(int(row), covariance.copy())  # leaves the shared recursion
+        shared = np.array([row not in own for row in range(self.m)])
+        if shared.any():
+            gain, self._covariance = self._correct(covariance)
+            self._state[shared] += np.outer(y[shared] - self._state[shared, 0], gain)
+        self._own = {}
+        for row, predicted in own.items():
+            if hidden[row]:
+                self._own[row] = predicted
+                continue
+            gain, self._own[row] = self._correct(predicted)
+            self._state[row] += (y[row] - self._state[row, 0]) * gain
+
+    def _correct(self, covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Kalman gain (n+1,) and corrected covariance of one feature's block from its
+        predicted covariance."""
         gain = covariance[:, 0] / (covariance[0, 0] + self.alpha)
-        self._state += np.outer(np.asarray(y, float) - self._state[:, 0], gain)
         # Joseph form, as filterpy's update uses, so the two agree to rounding
         keep = self._identity.copy()
         keep[:, 0] -= gain
-        self._covariance = keep @ covariance @ keep.T + self.alpha * np.outer(gain, gain)
+        return gain, keep @ covariance @ keep.T + self.alpha * np.outer(gain, gain)
 
     @property
     def features(self) -> np.ndarray:

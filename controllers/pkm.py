@@ -65,6 +65,11 @@ class PKMController(Controller):
         of the image (see ``Exploration``).
       boost_steps: full-length steps taken along ``_escape_direction`` once it fires
         (the gain is then unbounded: the step is the action bound).
+
+    Hidden features (the env's ``on_lost="continue"``): the filter corrects only the
+    rows measured, steps solve on those rows, and the stall test compares errors with
+    the filter's prediction in the hidden rows. A feature hidden during exploration has
+    no measured row of J; when it reappears the controller re-explores.
     """
 
     name = "pkm"
@@ -134,9 +139,9 @@ class PKMController(Controller):
             return split_step(jacobian, error, law)
         return law(jacobian, error)
 
-    def _start_exploring(self, s: np.ndarray, q: np.ndarray) -> np.ndarray:
+    def _start_exploring(self, s: np.ndarray, q: np.ndarray, rows: np.ndarray | None):
         self.phase = "explore"
-        self.exploration.start(s, q)
+        self.exploration.start(s, q, rows)
         return self.exploration.next_move()
 
     # ----- interface ----------------------------------------------------------------------
@@ -148,26 +153,35 @@ class PKMController(Controller):
         self._boost_left = 0
         self.gain = self.nominal_gain
         self.phase = "explore"
-        self.exploration.start(feature_vector(info), self.joint_angles(obs))
+        self._unmeasured = np.zeros(len(feature_vector(info)), dtype=bool)
+        self.exploration.start(feature_vector(info), self.joint_angles(obs), self.visible_rows(obs))
 
     def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
         s, q = feature_vector(info), self.joint_angles(obs)
+        rows = self.visible_rows(obs)
         previous = None
         if self.phase == "explore":
             move = self.exploring_move(
-                self.exploration, info, q, self.damping, self.explore_progress
+                self.exploration, info, q, self.damping, self.explore_progress, rows
             )
             if move is not None:
                 return self.to_action(move)
             self.filter.start(s, self.exploration.jacobian(), self.jacobian_variance)
+            self._unmeasured = self.exploration.unmeasured()
             self._costs, self._path = [], []
         else:
-            self.filter.update(q - self._previous_q, s)
+            self.filter.update(q - self._previous_q, s, rows)
             previous = self.jacobian_estimate
         self.jacobian_estimate = self.filter.jacobian
         self._previous_q = q
 
-        error = feature_vector(info, "goal_px") - s
+        goal = feature_vector(info, "goal_px")
+        error = goal - s
+        if rows is not None:  # hidden rows: the filter's prediction
+            error = np.where(rows, error, goal - self.filter.features)
+        if self._unmeasured.any() and (rows is None or (rows & self._unmeasured).any()):
+            self.log("feature reappeared: re-explore")
+            return self.to_action(self._start_exploring(s, q, rows))
         cost = float(np.linalg.norm(error))
         watching = self._square or (
             self.reexplore_overdetermined and bool(self._costs) and cost >= self._costs[-1]
@@ -179,10 +193,10 @@ class PKMController(Controller):
             and orientation_sign(previous, self.jacobian_estimate) < 0
         ):
             self.log("singularity: re-explore")
-            return self.to_action(self._start_exploring(s, q))
+            return self.to_action(self._start_exploring(s, q, rows))
         self._costs.append(cost)
         self._path.append(q)
-        step = self.limited_step(self._law_step, self.jacobian_estimate, error, q)
+        step = self.limited_step(self._law_step, self.jacobian_estimate, error, q, rows)
         if self._boost_left == 0 and self._stalled():
             self.log("local minimum: gain boost")
             self._boost_left = self.boost_steps

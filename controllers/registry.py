@@ -12,11 +12,18 @@ import gymnasium as gym
 from pkm_gym.controllers.base import Controller
 from pkm_gym.controllers.broyden import BroydenController
 from pkm_gym.controllers.ibvs import IBVSExactController, IBVSGoalController
+from pkm_gym.controllers.ibvs_calibrated import IBVSCalibratedController
 from pkm_gym.controllers.pkm import PKMController
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
-    for cls in (PKMController, BroydenController, IBVSExactController, IBVSGoalController)
+    for cls in (
+        PKMController,
+        BroydenController,
+        IBVSExactController,
+        IBVSGoalController,
+        IBVSCalibratedController,
+    )
 }
 
 

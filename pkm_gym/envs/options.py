@@ -51,6 +51,12 @@ class EnvOptions:
     pixel_noise: NonNegative = 0.0  # px, standard deviation
     camera_jitter_m: NonNegative = 0.0  # fixed camera position, standard deviation
     camera_jitter_rad: NonNegative = 0.0  # fixed camera orientation, standard deviation
+    random_camera: bool = False  # fixed camera drawn at each reset (envs.random_camera)
+    camera_error_m: Annotated[float, Field(ge=0, le=0.5)] = 0.0  # true camera off nominal
+    camera_error_deg: Annotated[float, Field(ge=0, le=45)] = 0.0  # true camera turned
+    focal_error_pct: Annotated[float, Field(ge=0, le=50)] = 0.0  # true focal length off, %
+    on_lost: Literal["end", "continue"] = "end"  # an undetected image feature
+    lost_steps: Annotated[int, Field(ge=1, le=1000)] = 10  # steps a feature may stay lost
     reward: Literal["dense", "sparse"] = "dense"
     terminate_on_success: bool = True
     margin_px: NonNegative = 30.0
@@ -80,6 +86,8 @@ class EnvOptions:
                 self.image_size,
                 f'at least {MIN_IMAGE_FEATURE_SIZE} with features="image"',
             )
+        if self.random_camera and self.camera != "eye_to_hand":
+            raise ValueError("random_camera=True draws the fixed camera: use camera='eye_to_hand'")
         if self.points == 1 and self.camera == "eye_to_hand" and self.features == "image":
             raise ValueError(
                 "n_markers=1: the single point (origin of frame 6) has no visible marker; "

@@ -18,12 +18,14 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from pkm_gym.assets import load_model
-from pkm_gym.envs.camera_jitter import jitter_camera
+from pkm_gym.envs.occlusion import LostCounter, partial_features
 from pkm_gym.envs.options import EnvOptions
+from pkm_gym.envs.pose_error import pose_error
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.scene_render import SceneRenderer
 from pkm_gym.envs.spaces import env_spaces, joint_normaliser
-from pkm_gym.registry import get_view
+from pkm_gym.envs.task_camera import TaskCamera
+from pkm_gym.registry import EYE_TO_HAND, get_view
 from pkm_gym.robots import get_robot
 from pkm_gym.sensor import Sensor, tracked_points
 from pkm_gym.tasks import draw_task, task_spec
@@ -67,16 +69,12 @@ class PKMEnv(gym.Env, EzPickle):
             raise ValueError(f"image_size={opts.image_size!r} exceeds the offscreen buffer")
         self.data, self._goal_data = mujoco.MjData(self.model), mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)
-        points = tracked_points(self.view, self.n_points, opts.landmarks)
-        self.sensor = Sensor(
-            self.robot, self.model, self.view, points, self.image_size, opts.pixel_noise
-        )
+        self._points = points = tracked_points(self.view, self.n_points, opts.landmarks)
+        self.sensor = self._make_sensor()
         self.hidden_groups = points.hidden_groups
         self.point_names = list(points.sites)
-        self._nominal_cam = (
-            self.model.cam_pos[self.sensor.cam_id].copy(),
-            self.model.cam_quat[self.sensor.cam_id].copy(),
-        )
+        self.cameras = TaskCamera(self.model, self.sensor.cam_id, self.view == EYE_TO_HAND, opts)
+        self._lost = LostCounter(self.n_points, opts.lost_steps)
         self.active = np.array(self.task.active)
         self.held_q = np.array(self.task.held_q)
         self.q_low, self.q_high = np.array(self.task.q_low), np.array(self.task.q_high)
@@ -117,6 +115,11 @@ class PKMEnv(gym.Env, EzPickle):
         return np.clip(np.asarray(dq, dtype=float) / self.max_step, -1.0, 1.0).astype(np.float32)
 
     # ----- kinematics and features -----------------------------------------------------
+    def _make_sensor(self) -> Sensor:
+        """The sensor of the model's camera as it is now (focal length, hand-eye pose)."""
+        o = self.options
+        return Sensor(self.robot, self.model, self.view, self._points, o.image_size, o.pixel_noise)
+
     def _set_q(self, data: mujoco.MjData, q: np.ndarray) -> None:
         data.qpos[:] = q
         mujoco.mj_kinematics(self.model, data)
@@ -139,8 +142,14 @@ class PKMEnv(gym.Env, EzPickle):
         if self.options.features == "image":
             tracking = data is self.data and self._tracking
             previous = self.features_px.reshape(-1, 2) if tracking else None
-            detection = self.sensor.detect(self._feature_frame(data), previous)
+            # A marker lost last frame: search the whole frame at once, not a window first.
+            window = None if self._lost.any_lost else previous
+            detection = self.sensor.detect(self._feature_frame(data), window)
             if not detection.visible.all():
+                if self.options.on_lost == "continue" and data is self.data:
+                    return partial_features(
+                        self.sensor, detection, pixels, previous, self.np_random
+                    )
                 kept = np.where(detection.visible[:, None], detection.centroids, pixels)
                 return kept.ravel(), detection.visible, "features_lost"
             pixels = detection.centroids
@@ -200,11 +209,13 @@ class PKMEnv(gym.Env, EzPickle):
     def _info(self, failure: str | None, clipped: bool, rms_px: float) -> dict[str, Any]:
         """``rms_px``: the RMS point error of the observation's normalised features, the
         number ``compute_reward`` sees."""
+        hidden = self._visible == 0.0
         info: dict[str, Any] = {
             "features_px": self.features_px.reshape(-1, 2).copy(),
             "goal_px": self.goal_px.reshape(-1, 2).copy(),
+            "hidden": hidden,
             "rms_px": rms_px,
-            "is_success": failure is None and rms_px <= self.success_px,
+            "is_success": failure is None and rms_px <= self.success_px and not hidden.any(),
             "failure": failure,
             "joint_limit": clipped,
         }
@@ -213,7 +224,7 @@ class PKMEnv(gym.Env, EzPickle):
             info["privileged_jacobian"] = self.feature_jacobian(q)
             info["privileged_q"] = q[self.active]
             info["privileged_q_goal"] = self.q_goal[self.active].copy()
-            info["privileged_pose_error"] = _pose_error(self.data, self._goal_data)
+            info["privileged_pose_error"] = pose_error(self.data, self._goal_data)
         return info
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -227,15 +238,9 @@ class PKMEnv(gym.Env, EzPickle):
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; known: q_init, q_goal")
         opts = self.options
-        if self.view.name == "eye_to_hand":
-            jitter_camera(
-                self.model,
-                self.sensor.cam_id,
-                self._nominal_cam,
-                self.np_random,
-                opts.camera_jitter_m,
-                opts.camera_jitter_rad,
-            )
+        nominal_camera = self.cameras.reset(self.np_random, seed)
+        if self.cameras.changes_model:
+            self.sensor = self._make_sensor()
         if opts.control == "position":
             mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
@@ -261,7 +266,10 @@ class PKMEnv(gym.Env, EzPickle):
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = q_init
         self._tracking = False  # first frame of an episode: search all of it
+        self._lost.reset()
         features, visible, failure = self._features(self.data)
+        if opts.on_lost == "continue":
+            self._lost.update(visible)
         self._set_features(features, visible)
         self._tracking = True
         self._needs_reset = False
@@ -270,6 +278,7 @@ class PKMEnv(gym.Env, EzPickle):
         info = self._info(failure, False, rms_px)
         if opts.privileged_info:
             info["privileged_goal_jacobian"] = self.feature_jacobian(q_goal)
+            info["privileged_nominal_camera"] = nominal_camera
         return obs, info
 
     def step(self, action: np.ndarray):
@@ -300,6 +309,8 @@ class PKMEnv(gym.Env, EzPickle):
             mujoco.mj_kinematics(self.model, self.data)
             mujoco.mj_camlight(self.model, self.data)
         features, visible, failure = self._features(self.data)
+        if self.options.on_lost == "continue" and self._lost.update(visible) and not failure:
+            failure = "features_lost"  # lost for more than lost_steps steps
         self._set_features(features, visible)
         obs = self._observation()
         rms_px = float(self.reward_fn.rms_px(obs["achieved_goal"], obs["desired_goal"]))
@@ -329,13 +340,3 @@ class PKMEnv(gym.Env, EzPickle):
 
     def close(self) -> None:
         self.frames.close()
-
-
-def _pose_error(data: mujoco.MjData, goal: mujoco.MjData) -> np.ndarray:
-    """Hand pose error (position m, rotation angle rad) between current and goal."""
-    cos_angle = np.clip(
-        (np.trace(data.xmat[-1].reshape(3, 3).T @ goal.xmat[-1].reshape(3, 3)) - 1.0) / 2.0,
-        -1.0,
-        1.0,
-    )
-    return np.array([np.linalg.norm(data.xpos[-1] - goal.xpos[-1]), np.arccos(cos_angle)])
