@@ -18,6 +18,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from pkm_gym.benchmarks.batched import batchable, batched_results
 from pkm_gym.benchmarks.episode import make_controller
 from pkm_gym.benchmarks.jobs import Job, JobRunner, plan_jobs
 from pkm_gym.benchmarks.records import (
@@ -170,27 +171,33 @@ def run_plan(
     backend: str = "local",
     address: str | None = None,
     progress: bool = True,
+    batch_policies: bool = False,
 ) -> RunResult:
     """Run the jobs left in ``plan``, appending each record to its file as the episode
     finishes; a run that completes leaves the file in job order (suite, controller,
     seed). ``workers`` (default: cores) is for the local backend; Ray runs on its
-    cluster's CPUs."""
+    cluster's CPUs. With ``batch_policies`` the learned policies run first, in this
+    process, each on a whole suite in one native vector env (``batched``)."""
     start = time.perf_counter()
     ran, stopped_by = 0, None
     if plan.todo:
-        workers = max(1, min(workers or os.cpu_count() or 1, len(plan.todo)))
+        batched, todo = _split_batched(plan) if batch_policies else ([], plan.todo)
+        workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
         with RecordWriter(plan.path) as writer, _stop_on_signals():
             try:
+                for record in batched_results(plan.suites, batched):
+                    writer.append(record)
+                    ran += 1
                 with _backend(plan.suites, workers, backend, address) as runner:
                     bar = tqdm(
                         total=len(plan.jobs),
-                        initial=len(plan.jobs) - len(plan.todo),
+                        initial=len(plan.jobs) - len(todo),
                         unit="ep",
                         smoothing=0.05,  # rate over the last ~20 episodes: a steady ETA
                         disable=not progress,
                     )
                     try:
-                        for record in runner.results(plan.todo):
+                        for record in runner.results(todo):
                             writer.append(record)
                             ran += 1
                             bar.set_description(record["suite"], refresh=False)
@@ -203,6 +210,16 @@ def run_plan(
             write_records(plan.path, ordered(read_records(plan.path), plan.jobs))
     recovered = len(plan.jobs) - len(plan.todo)
     return RunResult(len(plan.jobs), recovered, ran, time.perf_counter() - start, stopped_by)
+
+
+def _split_batched(plan: Plan) -> tuple[list[Job], list[Job]]:
+    """The jobs left that can run batched, and the others."""
+    by_name = {suite.name: suite for suite in plan.suites}
+    can = {(name, spec): batchable(by_name[name], spec) for name, spec, _ in plan.todo}
+    return (
+        [job for job in plan.todo if can[job[:2]]],
+        [job for job in plan.todo if not can[job[:2]]],
+    )
 
 
 def machine_description() -> str:

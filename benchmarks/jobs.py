@@ -22,7 +22,8 @@ def plan_jobs(suites: list[Suite]) -> list[Job]:
     ]
 
 
-def _header(suite: Suite, spec: str, seed: int) -> dict[str, Any]:
+def header(suite: Suite, spec: str, seed: int) -> dict[str, Any]:
+    """The key fields of a record: env, kwargs, suite name, controller spec, seed."""
     return {
         "env": suite.env_id,
         "env_kwargs": suite.env_kwargs,
@@ -34,7 +35,7 @@ def _header(suite: Suite, spec: str, seed: int) -> dict[str, Any]:
 
 def crash_record(suite: Suite, spec: str, seed: int) -> dict[str, Any]:
     """The record of an episode whose worker died twice while running it."""
-    return _header(suite, spec, seed) | {
+    return header(suite, spec, seed) | {
         "success": False,
         "iterations": 0,
         "final_px": None,
@@ -68,7 +69,7 @@ class JobRunner:
         record = run_episode(
             env, self.controllers[name, spec], seed, keep_tangents=seed == suite.seeds[0]
         )
-        return _header(suite, spec, seed) | record
+        return header(suite, spec, seed) | record
 
     def close(self) -> None:
         for env in self.envs.values():

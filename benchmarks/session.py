@@ -31,6 +31,7 @@ def bench(
     backend: str = "local",
     address: str | None = None,
     progress: bool = True,
+    batch_policies: bool = False,
 ) -> RunResult:
     """Run ``suites`` into ``folder`` (see ``run_folder.prepare_folder`` for ``resume``
     and ``force``); ValueError, with nothing written, for bad controllers, folders or
@@ -50,7 +51,7 @@ def bench(
     }
     write_run_info(folder, session)
     try:
-        result = run_plan(plan, workers, backend, address, progress)
+        result = run_plan(plan, workers, backend, address, progress, batch_policies)
     except OSError as error:
         recorded = len(read_records(plan.path))
         raise OSError(

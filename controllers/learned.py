@@ -222,6 +222,11 @@ class SB3Policy(Controller):
         pass  # the policy has no memory between steps
 
     def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
+        return self.act_batch(obs)
+
+    def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """Actions in [-1, 1] for one observation, or (N, n) for a batch of N (the
+        policy has no memory, so arms of a vector env share it)."""
         if self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs)
         return self.policy.predict(obs, deterministic=self.deterministic)[0]

@@ -223,6 +223,7 @@ def _bench(args: argparse.Namespace) -> int:
         backend=backend,
         address=address,
         progress=not args.quiet,
+        batch_policies=args.batch_policies,
     )
     if result.stopped_by is not None:
         print(
@@ -412,6 +413,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray)")
     bench.add_argument(
         "--config", type=Path, default=None, help="preferences file (default: ./pkm-gym.toml)"
+    )
+    bench.add_argument(
+        "--batch-policies",
+        action="store_true",
+        help="score learned policies (sb3:) on each suite's tasks in one native vector env "
+        "(same records, faster; not for image features or position control)",
     )
     bench.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_trust_argument(bench)
