@@ -78,7 +78,7 @@ def _score(env: gym.Env, seed: int) -> tuple[bool, int, bool]:
 def _success_check(radius: float | None, sampling: Sampling) -> FigureCheck:
     """Success of the controller on ``positioning_seeds`` seeded 2-DOF tasks whose start
     lies within ``radius`` rad of the goal in every joint (None: anywhere in the ranges)."""
-    with gym.make(FIXED_CAMERA_ENV, goal_radius=radius, **TRACKED) as env:
+    with gym.make(FIXED_CAMERA_ENV, start_within_rad=radius, **TRACKED) as env:
         scores = [_score(env, seed) for seed in range(sampling.positioning_seeds)]
         success_px = env.unwrapped.success_px
     rate = float(np.mean([success for success, _, _ in scores]))
@@ -157,7 +157,7 @@ def _plot(trajectory: Trajectory, env: gym.Env, sampling: Sampling, path: Path) 
 
 def figure_3_2(out_dir: Path, sampling: Sampling) -> list[FigureCheck]:
     """Draw one seeded local 2-DOF task on its cost surface; score local and global tasks."""
-    with gym.make(FIXED_CAMERA_ENV, goal_radius=GOAL_RADIUS, **TRACKED) as env:
+    with gym.make(FIXED_CAMERA_ENV, start_within_rad=GOAL_RADIUS, **TRACKED) as env:
         trajectory = _run_trajectory(env, DRAWN_SEED)
         _plot(trajectory, env, sampling, out_dir / FILE)
     return [_success_check(GOAL_RADIUS, sampling), _success_check(None, sampling)]

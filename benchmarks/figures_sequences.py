@@ -20,7 +20,7 @@ STRIP_FILE = "fig_3_3.png"
 TANGENT_FILE = "fig_3_4.png"
 CONTROLLER = "pkm"
 # The tasks of Figure 3.3; privileged info carries the exact Jacobian for Figure 3.4.
-SIX_DOF = {"n_joints": 6, "goal_radius": 1.0, "privileged_info": True}
+SIX_DOF = {"n_joints": 6, "start_within_rad": 1.0, "privileged_info": True}
 SEQUENCE_SEEDS = (0, 1)
 FRAMES = 6  # frames per strip, evenly spaced from the start to the last step
 CROP_MARGIN_PX = 110  # frames are cropped to the features they show plus this margin

@@ -125,7 +125,7 @@ def bare_render(size: tuple[int, int] = (640, 480)) -> Runner:
 
 def pkm_loop() -> Runner:
     """The PKM controller driving the env: act() and env.step timed apart."""
-    env = gym.make(PUMA, goal_radius=1.0, terminate_on_success=False)
+    env = gym.make(PUMA, start_within_rad=1.0, terminate_on_success=False)
     controller = controllers.make("pkm", env)
     obs, info = env.reset(seed=1)
     controller.reset(obs, info)

@@ -15,7 +15,7 @@ import pkm_gym  # noqa: F401  (registers the env ids)
 
 # Tasks within 1 rad per joint of the goal: local visual servoing, what these
 # controllers are for (the shipped suites set it in their TOML files).
-LOCAL_TASKS = {"goal_radius": 1.0}
+LOCAL_TASKS = {"start_within_rad": 1.0}
 
 SUITE_FILES = Path(__file__).parent / "suite_files"
 

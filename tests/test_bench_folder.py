@@ -15,7 +15,7 @@ TINY = [
     "--env",
     "pkm_gym/Puma560EyeToHand-v0",
     "--env-kwargs",
-    '{"n_joints": 3, "goal_radius": 0.3}',
+    '{"n_joints": 3, "start_within_rad": 0.3}',
     "--seeds",
     "0-1",
     "--controllers",
@@ -79,7 +79,7 @@ def test_resuming_other_tasks_under_a_recorded_name_is_refused(tmp_path, capsys)
 [[suite]]
 name = "mine"
 env = "pkm_gym/Puma560EyeToHand-v0"
-env_kwargs = { n_joints = 3, goal_radius = 0.3 }
+env_kwargs = { n_joints = 3, start_within_rad = 0.3 }
 seeds = "0-1"
 controllers = ["ibvs-goal"]
 """

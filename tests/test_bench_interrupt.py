@@ -18,7 +18,7 @@ from pkm_gym.benchmarks.session import bench
 from pkm_gym.benchmarks.suites import ad_hoc_suite
 
 ENV = "pkm_gym/Puma560EyeToHand-v0"
-KWARGS = '{"n_joints": 3, "goal_radius": 0.3}'
+KWARGS = '{"n_joints": 3, "start_within_rad": 0.3}'
 SEEDS = "0-99"  # 200 episodes of ~15 ms: a signal after 15 lands mid-run
 CONTROLLERS = "pkm,broyden"
 PLANNED = 200

@@ -16,7 +16,7 @@ from pkm_gym.benchmarks.suites import Suite
 
 SUITE = Suite(
     "pkm_gym/Puma560EyeToHand-v0",
-    {"n_joints": 3, "goal_radius": 0.3},
+    {"n_joints": 3, "start_within_rad": 0.3},
     (0, 1, 2, 3),
     controllers=("ibvs-goal",),
 )

@@ -13,14 +13,14 @@ ray = pytest.importorskip("ray", reason="the ray extra is not installed: pip ins
 SUITES = [
     Suite(
         "pkm_gym/Puma560EyeToHand-v0",
-        {"n_joints": 3, "goal_radius": 0.3},
+        {"n_joints": 3, "start_within_rad": 0.3},
         tuple(range(6)),
         name="fixed camera",
         controllers=("pkm", "broyden", "ibvs-goal"),
     ),
     Suite(
         "pkm_gym/Js10EyeInHand-v0",
-        {"n_joints": 3, "goal_radius": 0.5},
+        {"n_joints": 3, "start_within_rad": 0.5},
         tuple(range(4)),
         name="wrist camera",
         controllers=("pkm",),

@@ -32,22 +32,18 @@ def test_shipped_suites_are_the_benchmarks_suites() -> None:
     (smoke,) = get_suite("smoke")
     assert (smoke.env_id, smoke.env_kwargs, smoke.seeds) == (
         PUMA,
-        {"n_joints": 3, "goal_radius": 0.3},
+        {"n_joints": 3, "start_within_rad": 0.3},
         (0, 1, 2, 3),
     )
     assert smoke.specs == (*COMMON, *_policies("3j_sac", "3j_ppo"))
     expected = [
-        (f"pkm_gym/{arm}-v0", {"n_joints": n, "goal_radius": 1.0}, range(100))
+        (f"pkm_gym/{arm}-v0", {"n_joints": n, "start_within_rad": 1.0}, range(100))
         for arm in ("Puma560EyeToHand", "Puma560EyeInHand", "Js10EyeToHand", "Js10EyeInHand")
         for n in (3, 6)
     ] + [
-        (PUMA, {"n_joints": 6, "features": "image", "goal_radius": 1.0}, range(20)),
-        (PUMA, {"n_joints": 2, "n_markers": 1}, range(100)),
-        (
-            "pkm_gym/Puma560EyeInHand-v0",
-            {"n_joints": 2, "n_markers": 1, "landmarks": "far"},
-            range(100),
-        ),
+        (PUMA, {"n_joints": 6, "features": "image", "start_within_rad": 1.0}, range(20)),
+        ("pkm_gym/Puma560TwoDof-v0", {}, range(100)),
+        ("pkm_gym/Puma560FarLandmark-v0", {}, range(100)),
     ]
     default = get_suite("default")
     assert [(s.env_id, s.env_kwargs, s.seeds) for s in default] == [

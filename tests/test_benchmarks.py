@@ -32,7 +32,7 @@ EPISODE_KEYS = {
 }
 SMALL = Suite(
     "pkm_gym/Puma560EyeToHand-v0",
-    {"n_joints": 3, "goal_radius": 0.5},
+    {"n_joints": 3, "start_within_rad": 0.5},
     (0, 1, 2),
     controllers=("pkm", "ibvs-goal"),
 )
@@ -113,7 +113,7 @@ def test_bad_controller_fails_before_writing(tmp_path, capsys) -> None:
 
 def test_video_decodes_to_one_frame_per_step(tmp_path) -> None:
     path = tmp_path / "episode.mp4"
-    kwargs = {"n_joints": 3, "goal_radius": 0.3, "image_size": [320, 240]}
+    kwargs = {"n_joints": 3, "start_within_rad": 0.3, "image_size": [320, 240]}
     suite = Suite("pkm_gym/Puma560EyeToHand-v0", kwargs)
     record = record_video(suite, "ibvs-exact", 0, path)
     frames, _ = decode_video(path)

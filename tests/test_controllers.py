@@ -163,7 +163,7 @@ def test_decoupled_filter_matches_the_full_filterpy_filter() -> None:
 
 
 def test_pkm_acts_the_same_with_either_filter() -> None:
-    env = make_env(PUMA_E2H, goal_radius=1.0)
+    env = make_env(PUMA_E2H, start_within_rad=1.0)
     actions: dict[str, list[np.ndarray]] = {"decoupled": [], "filterpy": []}
     for kalman, taken in actions.items():
         pkm = controllers.make("pkm", env, kalman=kalman)
@@ -198,7 +198,7 @@ def test_oracles_need_privileged_info() -> None:
 def exploration_error(explore_step: float, **params) -> float:
     """Relative error of the exploration's Jacobian against the exact one where the
     estimate is first used (the configuration at which exploration ends)."""
-    env = make_env(PUMA_E2H, goal_radius=1.0)
+    env = make_env(PUMA_E2H, start_within_rad=1.0)
     params = {"explore_return": True, "explore_progress": False, **params}
     pkm = controllers.make("pkm", env, explore_step=explore_step, **params)
     obs, info = env.reset(seed=5)
@@ -225,7 +225,7 @@ def test_exploration_estimate_has_finite_difference_accuracy() -> None:
 
 
 def test_kalman_estimate_tracks_the_exact_jacobian_along_the_path() -> None:
-    env = make_env(PUMA_E2H, goal_radius=1.0)
+    env = make_env(PUMA_E2H, start_within_rad=1.0)
     pkm = controllers.make("pkm", env)
     cosines: list[float] = []
 
@@ -244,7 +244,7 @@ def test_kalman_estimate_tracks_the_exact_jacobian_along_the_path() -> None:
 @pytest.mark.parametrize("env_id", ENV_IDS)
 @pytest.mark.parametrize("name", sorted(controllers.CONTROLLERS))
 def test_controller_solves_easy_tasks(env_id: str, name: str) -> None:
-    env = make_env(env_id, n_joints=3, goal_radius=0.3)
+    env = make_env(env_id, n_joints=3, start_within_rad=0.3)
     controller = controllers.make(name, env)
     for seed in range(3):
         info = run_episode(env, controller, seed)
@@ -289,7 +289,7 @@ def test_crossing_the_crease_triggers_reexploration_and_succeeds() -> None:
 def test_overdetermined_reexploration_is_opt_in() -> None:
     """With 8 features and 6 joints the default never re-explores; the opt-in test (sign
     flip of det(J_prev^T J) across a step that failed) does, on seed 9 of these tasks."""
-    env = make_env(PUMA_E2H, goal_radius=1.0)
+    env = make_env(PUMA_E2H, start_within_rad=1.0)
     for flag, expected in ((False, False), (True, True)):
         pkm = controllers.make("pkm", env, reexplore_overdetermined=flag)
         run_episode(env, pkm, 9)
@@ -319,7 +319,7 @@ def test_pkm_converges_on_noisy_image_features() -> None:
         n_joints=3,
         features="image",
         pixel_noise=noise,
-        goal_radius=0.3,
+        start_within_rad=0.3,
         success_px=4 * noise,
     )
     pkm = controllers.make("pkm", env, alpha=noise**2)
