@@ -286,9 +286,8 @@ def given_configuration(
     scratch.qpos[:] = q
     mujoco.mj_kinematics(sensor.model, scratch)
     mujoco.mj_camlight(sensor.model, scratch)
-    camera = sensor.camera_at(scratch)
-    pixels, depths = camera.project(scratch.site_xpos[sensor.site_ids])
-    if not np.all(camera.in_image(pixels, depths, 0.0)):
+    pixels, depths = sensor.project_reference(scratch)
+    if not np.all(sensor.in_image(pixels, depths, 0.0)):
         raise ValueError(f"{name}: some features are behind the camera or outside the image")
     return q
 
