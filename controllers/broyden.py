@@ -12,7 +12,7 @@ import numpy as np
 from pkm_gym.controllers.base import Controller, feature_vector
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.step_laws import gauss_newton_step
-from pkm_gym.controllers.visibility import common_rows
+from pkm_gym.controllers.visibility import HiddenFeatures, common_rows
 
 
 def broyden_update(
@@ -34,9 +34,9 @@ class BroydenController(Controller):
     change is mostly higher-order terms and noise), explore_step, explore_return and
     explore_progress as for ``pkm``; like pkm's, exploration keeps the features in view.
     Hidden features (``on_lost="continue"``): the update changes only the rows measured
-    before and after the move, steps solve on the measured rows, and a feature that
-    reappears without a measured row of J (hidden while exploring) starts a new
-    exploration.
+    before and after the move; steps take a hidden row's error from its estimate
+    (``HiddenFeatures``), leaving out a row of J never measured (hidden while
+    exploring), and a feature that reappears without one starts a new exploration.
     """
 
     name = "broyden"
@@ -72,6 +72,7 @@ class BroydenController(Controller):
         self.exploration.start(feature_vector(info), self.joint_angles(obs), self.visible_rows(obs))
         self._previous: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None = None
         self._unmeasured = np.zeros(len(feature_vector(info)), dtype=bool)
+        self._hidden = HiddenFeatures()
 
     def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
         s, q = feature_vector(info), self.joint_angles(obs)
@@ -96,9 +97,11 @@ class BroydenController(Controller):
             self.exploration.start(s, q, rows)
             return self.to_action(self.exploration.next_move())
         self._previous = (s, q, rows)
-        error = feature_vector(info, "goal_px") - s
+        estimate = self._hidden.features(s, q, rows, self.jacobian_estimate)
+        error = feature_vector(info, "goal_px") - estimate
         law = partial(gauss_newton_step, gain=self.gain, damping=self.damping)
-        return self.to_action(self.limited_step(law, self.jacobian_estimate, error, q, rows))
+        known = ~self._unmeasured if self._unmeasured.any() else None
+        return self.to_action(self.limited_step(law, self.jacobian_estimate, error, q, known))
 
     def _update(self, w: np.ndarray, ds: np.ndarray, rows: np.ndarray | None) -> None:
         """Broyden update of the rows measured at both ends of move ``w`` (None: all)."""

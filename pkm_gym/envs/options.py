@@ -55,8 +55,10 @@ class EnvOptions:
     camera_error_m: Annotated[float, Field(ge=0, le=0.5)] = 0.0  # true camera off nominal
     camera_error_deg: Annotated[float, Field(ge=0, le=45)] = 0.0  # true camera turned
     focal_error_pct: Annotated[float, Field(ge=0, le=50)] = 0.0  # true focal length off, %
-    on_lost: Literal["end", "continue"] = "end"  # an undetected image feature
-    lost_steps: Annotated[int, Field(ge=1, le=1000)] = 10  # steps a feature may stay lost
+    # An undetected image feature: "continue" keeps its last value, for up to lost_steps
+    # steps (README: 70 % -> 97 % of 30 image tasks of the 6-joint PUMA for pkm).
+    on_lost: Literal["end", "continue"] = "continue"
+    lost_steps: Annotated[int, Field(ge=1, le=1000)] = 30
     reward: Literal["dense", "sparse"] = "dense"
     terminate_on_success: bool = True
     margin_px: NonNegative = 30.0

@@ -3,11 +3,13 @@ y_c, z_c, phi, theta, psi chosen at random so that the arm stays in the field of
 
 A pose is drawn around the arm's working volume, the ball the nominal camera frames:
 centred on the nominal look-at point (the arm's style, ``fixed_camera_target``, world m)
-with radius the nominal view's half-height there, ``|eye - target| tan(fovy / 2)`` (1.14
-m for the PUMA 560, 1.48 m for the Js-10). The camera looks at that centre moved by a
-look-at jitter, from a random azimuth and elevation, at a distance that keeps the whole
-ball inside the vertical field of view of its drawn focal length, turned by a random
-roll about its optical axis.
+with the largest radius the nominal vertical field of view holds whole there,
+``|eye - target| sin(fovy / 2)`` (1.05 m for the PUMA 560, 1.37 m for the Js-10). The
+camera looks at that centre moved by a look-at jitter, from a random azimuth and
+elevation, at a distance that keeps the whole ball inside the vertical (the narrower)
+field of view of its drawn focal length, turned by a random roll about its optical
+axis. Tasks are then drawn as for the nominal camera: configurations whose markers are
+all in view and unoccluded.
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ class CameraDistribution:
     vertical through the look-at point (0 along world x), ``elevation_deg`` above the
     horizontal, ``roll_deg`` about the optical axis, ``fovy_deg`` the vertical field of
     view, ``distance_factor`` times the distance at which the working ball just fills
-    the vertical field, and ``look_at_jitter_m`` per world axis of the look-at point."""
+    the vertical field, ``radius / sin(fovy / 2)``, and ``look_at_jitter_m`` per world
+    axis of the look-at point (its 0.17 m at most turn the ball off the optical axis by
+    at most 5 deg)."""
 
     azimuth_deg: tuple[float, float] = (-180.0, 180.0)
     elevation_deg: tuple[float, float] = (10.0, 60.0)
@@ -64,7 +68,7 @@ def random_camera(
         [rng.uniform(*d.azimuth_deg), rng.uniform(*d.elevation_deg), rng.uniform(*d.roll_deg)]
     )
     fovy = float(rng.uniform(*d.fovy_deg))
-    distance = radius / np.tan(np.radians(fovy) / 2.0) * rng.uniform(*d.distance_factor)
+    distance = radius / np.sin(np.radians(fovy) / 2.0) * rng.uniform(*d.distance_factor)
     look_at = np.asarray(target, float) + rng.uniform(-1.0, 1.0, 3) * d.look_at_jitter_m
     flat = np.cos(elevation)
     direction = np.array([flat * np.cos(azimuth), flat * np.sin(azimuth), np.sin(elevation)])
@@ -74,7 +78,7 @@ def random_camera(
 
 def working_ball(eye: np.ndarray, target: np.ndarray, fovy_deg: float) -> tuple[np.ndarray, float]:
     """Centre (m) and radius (m) of the ball a nominal camera at ``eye`` looking at
-    ``target`` frames: the half-height of its vertical field at the target."""
+    ``target`` frames: the largest ball about the target its vertical field holds."""
     target = np.asarray(target, float)
     distance = float(np.linalg.norm(target - np.asarray(eye, float)))
-    return target, distance * float(np.tan(np.radians(fovy_deg) / 2.0))
+    return target, distance * float(np.sin(np.radians(fovy_deg) / 2.0))
