@@ -1,5 +1,6 @@
 """Summaries and plots of benchmark episode records: a row per suite x controller, and
-the error, success-vs-budget and Jacobian-tracking (report Figure 3.4) figures."""
+the error, success-vs-budget, success-vs-threshold (final-step precision) and
+Jacobian-tracking (report Figure 3.4) figures."""
 
 from __future__ import annotations
 
@@ -18,6 +19,8 @@ import numpy as np  # noqa: E402
 
 from pkm_gym.atomic_files import atomic_path, write_text_atomic  # noqa: E402
 
+#: Final-step error thresholds (px) of the precision columns and their plot.
+THRESHOLDS_PX = (1.0, 2.0, 5.0, 10.0)
 COLUMNS = [
     "suite",
     "controller",
@@ -25,7 +28,10 @@ COLUMNS = [
     "success_rate",
     "median_iterations",
     "p90_iterations",
+    "reached_success_px",
+    *(f"final_at_{t:g}px" for t in THRESHOLDS_PX),
     "median_final_px",
+    "p90_final_px",
     "median_joint_path_rad",
     "median_jacobian_cosine",
     "wall_ms_per_step",
@@ -49,6 +55,32 @@ def _statistic(
     return float(reduce(values)) if values else None
 
 
+def _final_px(episode: dict[str, Any]) -> float | None:
+    """The error (px) at the episode's last step, None for a crashed worker's."""
+    errors = episode.get("errors_px")
+    return float(errors[-1]) if errors else episode.get("final_px")
+
+
+def precision(episodes: list[dict[str, Any]]) -> dict[str, float | None]:
+    """Fraction of ``episodes`` whose final-step error is within each of ``THRESHOLDS_PX``
+    (``final_at_<t>px``), fraction that ever came within the env's ``success_px``
+    (``reached_success_px``, first contact), and the median and p90 final error (px).
+    Crashed episodes (no errors) count as misses and are left out of the error figures."""
+    finals = [_final_px(e) for e in episodes]
+    known = np.array([f for f in finals if f is not None], dtype=float)
+    reached = [
+        bool(e.get("errors_px"))
+        and min(e["errors_px"]) <= e.get("env_kwargs", {}).get("success_px", 1.0)
+        for e in episodes
+    ]
+    row: dict[str, float | None] = {"reached_success_px": float(np.mean(reached))}
+    for threshold in THRESHOLDS_PX:
+        row[f"final_at_{threshold:g}px"] = float((known <= threshold).sum() / len(episodes))
+    row["median_final_px"] = float(np.median(known)) if len(known) else None
+    row["p90_final_px"] = float(np.percentile(known, 90)) if len(known) else None
+    return row
+
+
 def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per (suite, controller), in first-seen order. Iteration statistics are
     over the successful episodes (failed ones run to the step limit or stop early)."""
@@ -65,7 +97,7 @@ def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "success_rate": len(solved) / len(episodes),
                 "median_iterations": float(np.median(solved)) if solved else None,
                 "p90_iterations": float(np.percentile(solved, 90)) if solved else None,
-                "median_final_px": _statistic(np.median, episodes, "final_px"),
+                **precision(episodes),
                 "median_joint_path_rad": _statistic(np.median, episodes, "joint_path_rad"),
                 "median_jacobian_cosine": float(np.median(cosines)) if cosines else None,
                 "wall_ms_per_step": _statistic(np.mean, episodes, "wall_ms_per_step"),
@@ -78,7 +110,7 @@ def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def _cell(value: Any, key: str) -> str:
     if value is None:
         return "-"
-    if key == "success_rate":
+    if key == "success_rate" or key == "reached_success_px" or key.startswith("final_at_"):
         return f"{100 * value:.0f}%"
     if isinstance(value, float):
         return f"{value:.3g}" if key != "median_iterations" else f"{value:g}"
@@ -101,7 +133,10 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
         "success",
         "median iters",
         "p90 iters",
+        "ever <= success px",
+        *(f"final <= {t:g} px" for t in THRESHOLDS_PX),
         "median final px",
+        "p90 final px",
         "median path rad",
         "median cos(J u)",
         "ms/step",
@@ -203,6 +238,29 @@ def plot_success_vs_budget(records: list[dict[str, Any]], path: Path) -> None:
     _plot_per_suite(records, path, draw, finish)
 
 
+def plot_success_vs_threshold(records: list[dict[str, Any]], path: Path) -> None:
+    """Fraction of episodes whose final-step error is within a threshold (px, log
+    scale), per controller; the env's success threshold dashed."""
+    thresholds = np.logspace(-2, 2.5, 200)
+
+    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: str, name: str) -> None:
+        finals = np.array([f for f in map(_final_px, episodes) if f is not None], dtype=float)
+        rate = [(finals <= t).sum() / len(episodes) for t in thresholds]
+        axis.step(thresholds, rate, where="post", color=colour, label=name)
+
+    def finish(axis: plt.Axes, suite: str) -> None:
+        axis.set_xscale("log")
+        axis.set_ylim(0, 1.02)
+        threshold = next(r for r in records if r["suite"] == suite)["env_kwargs"].get(
+            "success_px", 1.0
+        )
+        axis.axvline(threshold, color="gray", lw=0.8, ls="--")
+        axis.set_xlabel("threshold on the final RMS image error (px)")
+        axis.set_ylabel("fraction of episodes within it")
+
+    _plot_per_suite(records, path, draw, finish)
+
+
 def tangent_record(records: list[dict[str, Any]], controller: str = "pkm") -> dict | None:
     """The first episode of ``controller`` (spec name) that kept its tangents."""
     for record in records:
@@ -281,6 +339,7 @@ REPORT_FILES = (
     "error_vs_iteration.png",
     "success_vs_budget.png",
     "jacobian_tracking.png",
+    "success_vs_threshold.png",
 )
 
 
@@ -288,11 +347,14 @@ def write_report(records: list[dict[str, Any]], out_dir: Path) -> list[dict[str,
     """summary.csv, summary.md and the plots (``REPORT_FILES``) into ``out_dir``;
     returns the rows."""
     rows = summarise(records)
-    summary_csv_name, summary_md_name, errors_png, success_png, tangents_png = REPORT_FILES
+    summary_csv_name, summary_md_name, errors_png, success_png, tangents_png, threshold_png = (
+        REPORT_FILES
+    )
     write_text_atomic(out_dir / summary_csv_name, summary_csv(rows))
     write_text_atomic(out_dir / summary_md_name, summary_markdown(rows))
     plot_error_vs_iteration(records, out_dir / errors_png)
     plot_success_vs_budget(records, out_dir / success_png)
+    plot_success_vs_threshold(records, out_dir / threshold_png)
     record = tangent_record(records)
     if record is not None:
         plot_tangents(record, out_dir / tangents_png)

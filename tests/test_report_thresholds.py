@@ -1,0 +1,69 @@
+"""The precision columns of bench summaries: final-step success at 1, 2, 5 and 10 px,
+first contact with ``success_px``, median and p90 final error; the threshold plot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from pkm_gym.benchmarks.report import (
+    THRESHOLDS_PX,
+    plot_success_vs_threshold,
+    precision,
+    summarise,
+    summary_markdown,
+)
+
+
+def _record(errors: list[float] | None, success_px: float = 1.0) -> dict:
+    return {
+        "suite": "s",
+        "controller": "c",
+        "seed": 0,
+        "success": bool(errors) and errors[-1] <= success_px,
+        "iterations": len(errors or []),
+        "final_px": errors[-1] if errors else None,
+        "errors_px": errors or [],
+        "joint_path_rad": None,
+        "jacobian_cosines": None,
+        "wall_ms_per_step": None,
+        "failure": None if errors else "crashed",
+        "env_kwargs": {"success_px": success_px},
+    }
+
+
+def test_final_step_thresholds_and_first_contact() -> None:
+    records = [
+        _record([50.0, 0.5]),  # ends within 1 px
+        _record([50.0, 0.9, 4.0]),  # touched 1 px, ends at 4 px
+        _record([50.0, 9.0]),
+        _record([50.0, 30.0]),
+    ]
+    row = precision(records)
+    assert row["final_at_1px"] == 0.25
+    assert row["final_at_2px"] == 0.25
+    assert row["final_at_5px"] == 0.5
+    assert row["final_at_10px"] == 0.75
+    assert row["reached_success_px"] == 0.5
+    assert row["median_final_px"] == pytest.approx(6.5)
+    assert row["p90_final_px"] == pytest.approx(9.0 + 0.7 * 21.0)
+
+
+def test_first_contact_uses_the_suites_threshold_and_crashes_count_as_misses() -> None:
+    records = [_record([50.0, 4.0, 8.0], success_px=5.0), _record(None, success_px=5.0)]
+    row = precision(records)
+    assert row["reached_success_px"] == 0.5
+    assert row["final_at_10px"] == 0.5
+    assert row["median_final_px"] == 8.0
+
+
+def test_summary_carries_the_columns(tmp_path: Path) -> None:
+    records = [_record([50.0, 0.5]), _record([50.0, 3.0])]
+    (row,) = summarise(records)
+    assert [row[f"final_at_{t:g}px"] for t in THRESHOLDS_PX] == [0.5, 0.5, 1.0, 1.0]
+    table = summary_markdown([row])
+    assert "final <= 5 px" in table.splitlines()[0]
+    assert "| 50% | 50% | 100% | 100% |" in table
+    path = tmp_path / "threshold.png"
+    plot_success_vs_threshold(records, path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
