@@ -59,7 +59,11 @@ class EnvOptions:
     # steps (README: 70 % -> 97 % of 30 image tasks of the 6-joint PUMA for pkm).
     on_lost: Literal["end", "continue"] = "continue"
     lost_steps: Annotated[int, Field(ge=1, le=1000)] = 30
-    reward: Literal["dense", "sparse"] = "dense"
+    # "log": -log(1 + RMS px) / log(101), which weights the last pixels (reward.py).
+    reward: Literal["dense", "sparse", "log"] = "dense"
+    # Adds obs["error"] = asinh(goal - features, px) per coordinate; for learners without
+    # hindsight relabelling (HER changes desired_goal, not this), e.g. controllers.imitation.
+    error_obs: bool = False
     terminate_on_success: bool = True
     margin_px: NonNegative = 30.0
     start_within_rad: Positive | None = None  # per-joint half-width of the start box

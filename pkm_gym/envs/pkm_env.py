@@ -23,7 +23,7 @@ from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.pose_error import pose_error
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.scene_render import SceneRenderer
-from pkm_gym.envs.spaces import env_spaces, joint_normaliser
+from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
 from pkm_gym.envs.task_camera import TaskCamera
 from pkm_gym.registry import EYE_TO_HAND, get_view
 from pkm_gym.robots import get_robot
@@ -87,9 +87,7 @@ class PKMEnv(gym.Env, EzPickle):
         )
         self._active_low = self.q_low[: self.n_joints].copy()
         self._active_high = self.q_high[: self.n_joints].copy()
-        self.action_space, self.observation_space = env_spaces(
-            self.n_joints, self.n_points, self.image_size if opts.image_obs else None
-        )
+        self.action_space, self.observation_space = env_spaces(self.n_joints, self.n_points, opts)
 
         self.frames = SceneRenderer(
             self.model, self.image_size, self.camera_name, self.hidden_groups
@@ -186,6 +184,8 @@ class PKMEnv(gym.Env, EzPickle):
             "achieved_goal": self._achieved.astype(np.float32),
             "desired_goal": self._desired32.copy(),
         }
+        if self.options.error_obs:
+            obs["error"] = error_observation(self._achieved, self._desired32, self.reward_fn.scale)
         if self.options.image_obs:
             obs["image"] = self._feature_frame(self.data)
         return obs

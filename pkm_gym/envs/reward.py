@@ -1,16 +1,20 @@
-"""The goal-conditioned reward: RMS point error between feature sets, dense or sparse."""
+"""The goal-conditioned reward: RMS point error between feature sets, dense, sparse or
+logarithmic."""
 
 from __future__ import annotations
 
 import numpy as np
+
+LOG_101 = float(np.log(101.0))  # the log reward is -1 at 100 px
 
 
 class FeatureReward:
     """Rewards from normalised features (pixels mapped to [-1, 1] by the image size).
 
     Dense: minus the RMS point error in units of the image half-diagonal. Sparse: -1
-    while the RMS point error exceeds ``success_px``, else 0. Works on batches (the last
-    axis holds the 2k features)."""
+    while the RMS point error exceeds ``success_px``, else 0. Log: -log(1 + RMS px) /
+    log(101), -1 at 100 px, and as steep from 1 px to 0 as from 100 px to 20 px, so the
+    last pixels pay. Works on batches (the last axis holds the 2k features)."""
 
     def __init__(self, kind: str, image_size: tuple[int, int], n_points: int, success_px: float):
         width, height = image_size
@@ -31,6 +35,8 @@ class FeatureReward:
         """Reward (float32) for an RMS point error in px."""
         if self.kind == "sparse":
             return -(rms_px > self.success_px).astype(np.float32)
+        if self.kind == "log":
+            return -(np.log1p(rms_px) / LOG_101).astype(np.float32)
         return -(rms_px * self._per_px).astype(np.float32)
 
     def __call__(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ from gymnasium.vector.utils import batch_space
 from pkm_gym.assets import load_model
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.reward import FeatureReward
-from pkm_gym.envs.spaces import env_spaces, joint_normaliser
+from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
 from pkm_gym.registry import MAX_EPISODE_STEPS, get_view
 from pkm_gym.robots import get_robot
 from pkm_gym.sensor import Sensor, tracked_points
@@ -96,7 +96,7 @@ class PKMVectorEnv(VectorEnv):
         self._q_gain, self._q_offset = joint_normaliser(q_low[self._active], q_high[self._active])
         self._low, self._high = q_low[: self.n_joints], q_high[: self.n_joints]
         self.single_action_space, self.single_observation_space = env_spaces(
-            self.n_joints, n_points
+            self.n_joints, n_points, opts
         )
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -173,6 +173,8 @@ class PKMVectorEnv(VectorEnv):
             "achieved_goal": achieved,
             "desired_goal": desired,
         }
+        if self.options.error_obs:
+            obs["error"] = error_observation(achieved, desired, self.reward_fn.scale)
         rms_px = self.reward_fn.rms_px(achieved, desired)
         failed = failure != None  # noqa: E711  (elementwise on an object array)
         info = {
