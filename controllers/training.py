@@ -35,7 +35,7 @@ from stable_baselines3 import PPO, SAC, HerReplayBuffer
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 import pkm_gym  # noqa: F401  (registers the env ids; sets the headless GL default)
 from pkm_gym.atomic_files import write_bytes_atomic
@@ -127,8 +127,16 @@ class _WallClockLimit(BaseCallback):
         return not self.reached
 
 
-def _build_env(env_id: str, env_kwargs: dict[str, Any], hp: dict[str, Any]) -> VecEnv:
-    venv: VecEnv = DummyVecEnv([lambda: Monitor(gym.make(env_id, **env_kwargs))])
+def _build_env(
+    env_id: str, env_kwargs: dict[str, Any], hp: dict[str, Any], num_envs: int = 1
+) -> VecEnv:
+    """One Monitor-wrapped env, or ``num_envs`` > 1 arms of the native vector env."""
+    if num_envs > 1:
+        from pkm_gym.envs.sb3_vector import make_sb3_vector_env
+
+        venv: VecEnv = VecMonitor(make_sb3_vector_env(env_id, num_envs, **env_kwargs))
+    else:
+        venv = DummyVecEnv([lambda: Monitor(gym.make(env_id, **env_kwargs))])
     if "normalize" in hp:
         # Rewards are scaled by the spread of returns discounted as the algorithm does.
         discount = {"gamma": hp["gamma"]} if "gamma" in hp else {}
@@ -229,19 +237,24 @@ def train(
     max_wall_s: float | None = None,
     progress: bool = True,
     overrides: dict[str, Any] | None = None,
+    num_envs: int = 1,
 ) -> TrainResult:
     """Train ``algo`` on ``gymnasium.make(env_id, **env_kwargs)`` for ``steps`` env steps
     (stopping early after ``max_wall_s`` s of wall time) on one CPU thread, and write the
     model and its records into ``out_dir``. ``overrides`` replace entries of the
-    hyperparameter table (nested tables key by key), e.g. a lower ``learning_starts``."""
+    hyperparameter table (nested tables key by key), e.g. a lower ``learning_starts``.
+    ``num_envs`` > 1 steps that many arms of the native vector env together (kinematic
+    control and model features only; PPO's rollout is then ``n_steps * num_envs``)."""
     hp = _merged(hyperparameters(algo), overrides or {})
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
+    if num_envs < 1:
+        raise ValueError(f"num_envs must be >= 1, got {num_envs}")
     if max_wall_s is not None and max_wall_s < 0:
         raise ValueError(f"max_wall_s must be >= 0 or None, got {max_wall_s}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    venv = _build_env(env_id, env_kwargs, hp)
+    venv = _build_env(env_id, env_kwargs, hp, num_envs)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -280,6 +293,7 @@ def train(
         "env_id": env_id,
         "env_kwargs": env_kwargs,
         "seed": seed,
+        "num_envs": num_envs,
         "steps_requested": steps,
         "steps_done": int(model.num_timesteps),
         "max_wall_s": max_wall_s,

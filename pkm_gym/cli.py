@@ -271,6 +271,7 @@ def _train(args: argparse.Namespace) -> int:
         seed=args.seed,
         max_wall_s=args.max_wall_s,
         progress=not args.quiet,
+        num_envs=args.num_envs,
     )
     print(json.dumps({k: str(v) for k, v in vars(result).items()}, indent=2))
     return 0
@@ -438,6 +439,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=int, default=0)
     train.add_argument(
         "--max-wall-s", type=_non_negative, default=None, help="stop after this long"
+    )
+    train.add_argument(
+        "--num-envs",
+        type=_at_least_one,
+        default=1,
+        help="arms of the native vector env stepped together (default 1: one env)",
     )
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(handler=_train)
