@@ -215,6 +215,17 @@ class Sensor:
         pixels, depths = camera.project(data.site_xpos[self.site_ids])
         return bool(np.all(camera.in_image(pixels, depths, margin_px) & (depths >= min_depth)))
 
+    def discs_apart(self, data: mujoco.MjData) -> bool:
+        """No two tracked points' discs overlap in the image at ``data``'s poses: each a
+        sphere of its site's radius, f r / Z px across at depth Z."""
+        pixels, depths = self.project_reference(data)
+        radii = self.focal * self.model.site_size[self.site_ids, 0] / depths
+        gaps = np.linalg.norm(pixels[:, None] - pixels[None], axis=-1)
+        reach = radii[:, None] + radii[None]
+        apart = gaps >= reach
+        np.fill_diagonal(apart, True)
+        return bool(apart.all())
+
     # ----- measurement ------------------------------------------------------------------
     def detect(self, frame: np.ndarray, previous: np.ndarray | None) -> Detection:
         """The tracked markers found in a rendered RGB frame: searched in a window around

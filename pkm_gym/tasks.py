@@ -48,6 +48,9 @@ class TaskSpec:
     min_camera_height: float
     line_of_sight: bool
     min_depth: float = 0.15
+    #: Image features: no tracked point's disc may overlap another's in the image (a
+    #: nearer marker would hide part of a farther one from the detector).
+    disjoint_discs: bool = False
 
     @property
     def n_joints(self) -> int:
@@ -67,7 +70,13 @@ class TaskSpec:
 
 
 def task_spec(
-    robot: Robot, view: View, n_joints: int, n_points: int, landmarks: str, margin_px: float
+    robot: Robot,
+    view: View,
+    n_joints: int,
+    n_points: int,
+    landmarks: str,
+    margin_px: float,
+    features: str = "model",
 ) -> TaskSpec:
     """The named task family for these env options; ValueError for a combination that
     could never produce a task, saying what would work."""
@@ -83,6 +92,7 @@ def task_spec(
         margin_px=margin_px,
         min_camera_height=0.2 if view == EYE_IN_HAND else -np.inf,
         line_of_sight=True,
+        disjoint_discs=features == "image",
     )
     if landmarks == "far":
         if view != EYE_IN_HAND or n_points != 1 or n_joints != 2:
@@ -154,6 +164,22 @@ def unoccluded(
     return clear
 
 
+RIM_FRACTION = 0.7  # rim rays aim this far out from a point's centre, in its radius
+
+
+def _rim_points(origin: np.ndarray, points: np.ndarray, sensor: Sensor) -> list[np.ndarray]:
+    """Four points per tracked point (k, 3 each; world, m) at ``RIM_FRACTION`` of its
+    site's radius from its centre, across the line of sight from ``origin``."""
+    radii = RIM_FRACTION * sensor.model.site_size[sensor.site_ids, :1]
+    sight = points - origin
+    sight /= np.linalg.norm(sight, axis=1, keepdims=True)
+    helper = np.where(np.abs(sight[:, 2:]) < 0.9, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    across = np.cross(sight, helper)
+    across /= np.linalg.norm(across, axis=1, keepdims=True)
+    other = np.cross(sight, across)
+    return [points + sign * radii * axis for axis in (across, other) for sign in (1.0, -1.0)]
+
+
 def sample_viewed_configuration(
     sensor: Sensor,
     data: mujoco.MjData,
@@ -165,11 +191,14 @@ def sample_viewed_configuration(
     max_tries: int = 100_000,
     min_depth: float = 0.15,
     clearance: float = 0.02,
+    disjoint_discs: bool = False,
 ) -> np.ndarray:
     """A joint configuration (rad), uniform within ``bounds`` (equal bounds hold a
     joint), at which ``sensor.in_view`` holds, the camera is at least
     ``min_camera_height`` m above the floor and, with ``line_of_sight``, no geom outside
-    the sensor's hidden groups lies nearer than ``clearance`` m short of a point. Leaves
+    the sensor's hidden groups lies nearer than ``clearance`` m short of a point (and,
+    with ``disjoint_discs``, ``Sensor.discs_apart`` holds and rays to four rim points of
+    each disc are clear too). Leaves
     ``data`` at that configuration (kinematics and cameras updated). RuntimeError after
     ``max_tries`` rejected draws."""
     model = sensor.model
@@ -184,7 +213,11 @@ def sample_viewed_configuration(
             continue
         if not sensor.in_view(data, margin_px, min_depth):
             continue
+        if disjoint_discs and not sensor.discs_apart(data):
+            continue
         points = data.site_xpos[sensor.site_ids]
+        if disjoint_discs:  # the detector needs most of each disc: rays to its rim too
+            points = np.vstack([points, *_rim_points(origin, points, sensor)])
         hidden = sensor.points.hidden_groups
         if not line_of_sight or np.all(unoccluded(model, data, origin, points, clearance, hidden)):
             return q
@@ -253,6 +286,7 @@ def _draw(spec, sensor, data, rng, bounds, max_tries) -> np.ndarray:
         spec.line_of_sight,
         max_tries,
         spec.min_depth,
+        disjoint_discs=spec.disjoint_discs,
     )
 
 

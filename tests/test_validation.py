@@ -159,3 +159,24 @@ def test_a_copied_env_refuses_step_before_reset() -> None:
     env.reset(seed=0)
     with pytest.raises(RuntimeError, match="reset"):
         copy.deepcopy(env).step(np.zeros(3))
+
+
+def test_seeded_image_resets_never_raise_where_a_marker_hid_behind_the_hand() -> None:
+    # Js10EyeToHand seed 137 once drew a goal whose red marker sat behind the wrist, the
+    # centre ray clear through a gap: image resets refused it with features_lost.
+    env = gym.make("pkm_gym/Js10EyeToHand-v0", features="image")
+    for seed in range(130, 140):
+        _, info = env.reset(seed=seed)
+        assert info["failure"] is None
+        assert np.all(np.isfinite(info["goal_px"]))
+    env.close()
+
+
+def test_image_tasks_keep_marker_discs_apart_and_unhidden() -> None:
+    env = gym.make("pkm_gym/Puma560EyeToHand-v0", features="image").unwrapped
+    assert env.task.disjoint_discs
+    assert not gym.make("pkm_gym/Puma560EyeToHand-v0").unwrapped.task.disjoint_discs
+    for seed in range(5):
+        env.reset(seed=seed)
+        assert env.sensor.discs_apart(env._goal_data) and env.sensor.discs_apart(env.data)
+    env.close()

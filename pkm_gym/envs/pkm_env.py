@@ -62,7 +62,13 @@ class PKMEnv(gym.Env, EzPickle):
         self.render_mode, self.render_camera = opts.render_mode, opts.render_camera
         self.render_overlay = opts.render_overlay
         self.task = task_spec(
-            self.robot, self.view, opts.n_joints, self.n_points, opts.landmarks, opts.margin_px
+            self.robot,
+            self.view,
+            opts.n_joints,
+            self.n_points,
+            opts.landmarks,
+            opts.margin_px,
+            opts.features,
         )
         self.model = load_model(self.robot.name)
         if width > self.model.vis.global_.offwidth or height > self.model.vis.global_.offheight:
