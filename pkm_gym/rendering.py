@@ -15,6 +15,20 @@ if TYPE_CHECKING:
     import numpy as np
 
 
+#: Set in a process forked from one that had opened a GL context: with EGL a new context
+#: there can hang (the parent's driver state is copied half-initialised).
+_forked_after_gl = False
+_gl_opened = False
+
+
+def _after_fork_in_child() -> None:
+    global _forked_after_gl
+    _forked_after_gl = _forked_after_gl or _gl_opened
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 def default_gl_backend() -> None:
     """Choose EGL for MuJoCo on a Linux machine with no display, unless MUJOCO_GL is set.
 
@@ -66,11 +80,20 @@ def open_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Rend
     a headless GL context when none can be made."""
     import mujoco
 
+    global _gl_opened
+    if _forked_after_gl and os.environ.get("MUJOCO_GL") == "egl":
+        raise RuntimeError(
+            "this process was forked from one that had opened an EGL context, and a new "
+            "context can hang here: start workers with 'spawn', e.g. gym.make_vec(..., "
+            "vectorization_mode='async', vector_kwargs={'context': 'spawn'})"
+        )
     try:
-        return mujoco.Renderer(model, height, width)
+        renderer = mujoco.Renderer(model, height, width)
     except Exception as error:  # MuJoCo raises its own FatalError or a GL library's error
         raise RuntimeError(
             f"MuJoCo could not open a GL context ({error}). With no display, set "
             "MUJOCO_GL=egl (or osmesa) before mujoco is first imported; importing pkm_gym "
             "before mujoco does this for you."
         ) from error
+    _gl_opened = True
+    return renderer
