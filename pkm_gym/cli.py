@@ -262,6 +262,8 @@ def _train(args: argparse.Namespace) -> int:
     from pkm_gym.controllers.training import train
 
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", "0")
+    if args.algo in ("dagger", "bc"):
+        return _imitate(args, suite.env_id, suite.env_kwargs)
     result = train(
         args.algo,
         suite.env_id,
@@ -274,6 +276,23 @@ def _train(args: argparse.Namespace) -> int:
         num_envs=args.num_envs,
     )
     print(json.dumps({k: str(v) for k, v in vars(result).items()}, indent=2))
+    return 0
+
+
+def _imitate(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
+    """DAgger (or BC: beta 1 throughout) from pkm, ``--steps`` env steps of collection."""
+    import shlex
+
+    from pkm_gym.controllers.imitation import DaggerConfig, imitate
+
+    arms = args.num_envs if args.num_envs > 1 else DaggerConfig.arms
+    iterations = max(1, args.steps // (arms * DaggerConfig.horizon))
+    config = DaggerConfig(
+        iterations=iterations, arms=arms, beta_decay=1.0 if args.algo == "bc" else 0.5
+    )
+    command = "pkm-gym " + shlex.join(sys.argv[1:])
+    record = imitate(env_id, env_kwargs, args.out, config, seed=args.seed, command=command)
+    print(json.dumps(record["final_eval"], indent=2))
     return 0
 
 
@@ -432,7 +451,12 @@ def build_parser() -> argparse.ArgumentParser:
     report.set_defaults(handler=_report)
 
     train = commands.add_parser("train", help="train a stable-baselines3 policy on an env")
-    train.add_argument("--algo", choices=("sac", "ppo"), required=True)
+    train.add_argument(
+        "--algo",
+        choices=("sac", "ppo", "dagger", "bc"),
+        required=True,
+        help="dagger, bc: imitation of the pkm controller (controllers.imitation)",
+    )
     _add_env_arguments(train, seeds=False)
     train.add_argument("--steps", type=int, required=True, help="env steps to train for")
     train.add_argument("--out", type=_output_folder, required=True, help="output folder")

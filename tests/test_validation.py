@@ -98,3 +98,14 @@ def test_image_tasks_keep_marker_discs_apart_and_unhidden() -> None:
         env.reset(seed=seed)
         assert env.sensor.discs_apart(env._goal_data) and env.sensor.discs_apart(env.data)
     env.close()
+
+
+def test_position_control_reset_clears_the_simulation_state() -> None:
+    env = gym.make(ENV_ID, n_joints=3, control="position", start_within_rad=0.5).unwrapped
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.ones(3, dtype=np.float32))
+    assert env.data.time > 0 and np.any(env.data.qacc_warmstart != 0)
+    env.reset(seed=1)
+    assert env.data.time == 0.0
+    assert not np.any(env.data.qacc_warmstart)

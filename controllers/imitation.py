@@ -1,0 +1,291 @@
+"""DAgger (Ross, Gordon and Bagnell 2011) and behaviour cloning of a controller into a
+stable-baselines3 policy, so that the student saves in the safe format (``policy_files``)
+and loads as ``sb3:FOLDER``.
+
+The expert is a controller spec (default ``pkm``, which reads no privileged information,
+so the student is calibration-free too). Data come from the native vector env: one
+expert instance per arm observes every (obs, info) of the arm's episode, whoever acts,
+and its proposal for that obs is the label. How the stateful expert stays consistent
+while the student drives:
+
+* its Kalman filter updates from the joint displacement read from the observation's
+  encoders, so it tracks the motion actually made, the student's included;
+* its exploration and gain-boost moves depend on its history, not on the state, so in
+  those phases the expert's own move is executed and not labelled (a memoryless student
+  cannot learn them); only ``servo`` steps are labelled;
+* in ``servo`` steps the executed action is the expert's with probability beta, else the
+  student's (the DAgger mixture), beta = ``beta_decay ** iteration``: 1 at iteration 0
+  (behaviour cloning), then decaying. ``beta_decay=1`` is behaviour cloning throughout.
+
+Arms collect without termination on success (so holding at the goal is in the data) for
+``horizon`` steps. After each iteration the student is refitted (mean squared error of
+its deterministic action against the labels, on all data so far) and scored on 100
+fixed tasks of the env as given (final-step error), which makes the learning curve.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from pkm_gym.controllers.base import Controller
+from pkm_gym.controllers.policy_files import save_policy
+from pkm_gym.controllers.registry import make
+from pkm_gym.controllers.training import _machine, _versions
+from stable_baselines3 import PPO
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from pkm_gym.atomic_files import write_bytes_atomic
+from pkm_gym.registry import MAX_EPISODE_STEPS
+
+CURVE_COLUMNS = (
+    "env_steps",
+    "labelled_states",
+    "beta",
+    "final_at_1px",
+    "final_at_5px",
+    "median_final_px",
+)
+#: Arms (fixed tasks) of the evaluation after each iteration, and their seed.
+EVAL_TASKS, EVAL_SEED = 100, 10_000
+
+
+@dataclass(frozen=True)
+class DaggerConfig:
+    """Budget and fitting settings (sources in ``docs/learned.md``)."""
+
+    iterations: int = 10
+    arms: int = 64  # episodes collected per iteration, one per vector-env arm
+    horizon: int = 80  # env steps per collected episode
+    beta_decay: float = 0.5  # expert share in iteration i: beta_decay ** i
+    epochs: int = 20  # passes over the aggregated data per refit
+    batch_size: int = 256
+    learning_rate: float = 1e-3  # Adam
+    net_arch: tuple[int, ...] = (256, 256)
+    expert: str = "pkm"
+
+
+def _arm(batch: dict[str, np.ndarray], i: int) -> dict[str, np.ndarray]:
+    return {key: value[i] for key, value in batch.items()}
+
+
+def _vector(
+    env_id: str, env_kwargs: dict[str, Any], arms: int, horizon: int
+) -> gym.vector.VectorEnv:
+    return gym.make_vec(
+        env_id,
+        num_envs=arms,
+        vectorization_mode="vector_entry_point",
+        max_episode_steps=horizon,
+        **env_kwargs,
+    )
+
+
+def student_actions(policy: ActorCriticPolicy, obs: dict[str, np.ndarray]) -> np.ndarray:
+    """Deterministic actions (N, n) in [-1, 1] of ``policy`` for a batch of observations."""
+    with torch.no_grad():
+        return np.clip(policy.predict(obs, deterministic=True)[0], -1.0, 1.0)
+
+
+def collect(
+    vector: gym.vector.VectorEnv,
+    experts: list[Controller],
+    policy: ActorCriticPolicy | None,
+    beta: float,
+    rng: np.random.Generator,
+    seed: int,
+) -> tuple[dict[str, np.ndarray], np.ndarray, int]:
+    """One episode per arm (to the vector env's step limit or a failure) with the DAgger
+    mixture (module doc): the labelled observations (Dict of (M, ...)), their expert
+    actions (M, n) and the env steps taken."""
+    obs, info = vector.reset(seed=seed)
+    active = np.ones(vector.num_envs, dtype=bool)
+    for i, expert in enumerate(experts):
+        expert.reset(_arm(obs, i), _arm(info, i))
+    observations: list[dict[str, np.ndarray]] = []
+    labels: list[np.ndarray] = []
+    steps = 0
+    while active.any():
+        student = student_actions(policy, obs) if policy is not None else None
+        actions = np.zeros(vector.action_space.shape)
+        for i in np.flatnonzero(active):
+            label = experts[i].act(_arm(obs, i), _arm(info, i))
+            actions[i] = label
+            if experts[i].phase == "servo":
+                observations.append(_arm(obs, i))
+                labels.append(label)
+                if student is not None and rng.random() >= beta:
+                    actions[i] = student[i]
+        obs, _, terminated, truncated, info = vector.step(actions)
+        steps += int(active.sum())
+        active &= ~(terminated | truncated)
+    stacked = {key: np.stack([o[key] for o in observations]) for key in observations[0]}
+    return stacked, np.array(labels, dtype=np.float32), steps
+
+
+def fit(
+    policy: ActorCriticPolicy,
+    observations: dict[str, np.ndarray],
+    labels: np.ndarray,
+    config: DaggerConfig,
+    generator: torch.Generator,
+) -> float:
+    """Fit ``policy``'s deterministic action to ``labels`` (mean squared error, Adam);
+    returns the last epoch's mean loss."""
+    inputs = {key: torch.as_tensor(value) for key, value in observations.items()}
+    targets = torch.as_tensor(labels)
+    optimiser = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
+    policy.set_training_mode(True)
+    loss_sum = 0.0
+    for _ in range(config.epochs):
+        order = torch.randperm(len(targets), generator=generator)
+        loss_sum, batches = 0.0, 0
+        for start in range(0, len(order), config.batch_size):
+            index = order[start : start + config.batch_size]
+            actions = policy.get_distribution({k: v[index] for k, v in inputs.items()}).mode()
+            loss = torch.mean((actions - targets[index]) ** 2)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            loss_sum, batches = loss_sum + float(loss.detach()), batches + 1
+        loss_sum /= batches
+    policy.set_training_mode(False)
+    return loss_sum
+
+
+def evaluate(policy: ActorCriticPolicy, vector: gym.vector.VectorEnv) -> np.ndarray:
+    """Final-step RMS errors (px) of ``policy`` on the vector env's ``EVAL_SEED`` tasks,
+    one episode per arm to its end (an arm that ended keeps its last error)."""
+    obs, info = vector.reset(seed=EVAL_SEED)
+    final = np.array(info["rms_px"], dtype=float)
+    active = np.ones(vector.num_envs, dtype=bool)
+    while active.any():
+        obs, _, terminated, truncated, info = vector.step(student_actions(policy, obs))
+        final[active] = info["rms_px"][active]
+        active &= ~(terminated | truncated)
+    return final
+
+
+def _curve_csv(rows: list[tuple]) -> bytes:
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(CURVE_COLUMNS)
+    writer.writerows(rows)
+    return text.getvalue().encode()
+
+
+def _curve_png(rows: list[tuple], title: str) -> bytes:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(6.4, 4.0), dpi=100, layout="constrained")
+    FigureCanvasAgg(figure)
+    axis = figure.subplots()
+    table = np.array(rows, dtype=float).reshape(-1, len(CURVE_COLUMNS))
+    axis.plot(table[:, 0], table[:, 4], "o-", color="C0", label="final error <= 5 px")
+    axis.plot(table[:, 0], table[:, 3], "s-", color="C2", label="final error <= 1 px")
+    axis.set_ylim(-0.02, 1.02)
+    axis.set_xlabel("env steps (collection, expert's exploration included)")
+    axis.set_ylabel(f"fraction of {EVAL_TASKS} fixed tasks")
+    axis.grid(alpha=0.3)
+    axis.legend()
+    axis.set_title(title, fontsize=8)
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    return buffer.getvalue()
+
+
+def imitate(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    out_dir: Path,
+    config: DaggerConfig = DaggerConfig(),
+    seed: int = 0,
+    command: str | None = None,
+) -> dict[str, Any]:
+    """Run DAgger (module doc) on ``gymnasium.make(env_id, **env_kwargs)``'s tasks on one
+    CPU thread and write the student (safe format), ``learning_curve.csv``/``.png`` and
+    ``training.json`` into ``out_dir``; returns the training record."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    torch.manual_seed(seed)
+    generator = torch.Generator().manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    single = gym.make(env_id, **env_kwargs)
+    collecting = _vector(
+        env_id, {**env_kwargs, "terminate_on_success": False}, config.arms, config.horizon
+    )
+    scoring = _vector(env_id, env_kwargs, EVAL_TASKS, MAX_EPISODE_STEPS)
+    model = PPO(
+        "MultiInputPolicy",
+        DummyVecEnv([lambda: single]),
+        policy_kwargs={"net_arch": {"pi": list(config.net_arch), "vf": [64, 64]}},
+        device="cpu",
+        seed=seed,
+    )
+    experts = [make(config.expert, single) for _ in range(config.arms)]
+    data: dict[str, list[np.ndarray]] = {}
+    labels: list[np.ndarray] = []
+    rows: list[tuple] = []
+    env_steps, start = 0, time.perf_counter()
+    try:
+        for iteration in range(config.iterations):
+            beta = config.beta_decay**iteration
+            student = model.policy if iteration > 0 else None
+            batch, batch_labels, steps = collect(
+                collecting, experts, student, beta, rng, seed * 1000 + iteration
+            )
+            env_steps += steps
+            for key, value in batch.items():
+                data.setdefault(key, []).append(value)
+            labels.append(batch_labels)
+            merged = {key: np.concatenate(value) for key, value in data.items()}
+            loss = fit(model.policy, merged, np.concatenate(labels), config, generator)
+            final = evaluate(model.policy, scoring)
+            rows.append(
+                (
+                    env_steps,
+                    len(merged["observation"]),
+                    round(beta, 6),
+                    float(np.mean(final <= 1.0)),
+                    float(np.mean(final <= 5.0)),
+                    round(float(np.median(final)), 4),
+                )
+            )
+            print(f"iteration {iteration}: {rows[-1]}, loss {loss:.3g}", flush=True)
+        wall_s = time.perf_counter() - start
+        machine = _machine()
+    finally:
+        torch.set_num_threads(threads)
+    save_policy(model, None, out_dir)
+    write_bytes_atomic(out_dir / "learning_curve.csv", _curve_csv(rows))
+    algo = "bc" if config.beta_decay == 1 else "dagger"
+    title = f"{algo} from {config.expert}: {env_id} {env_kwargs}"
+    write_bytes_atomic(out_dir / "learning_curve.png", _curve_png(rows, title))
+    record = {
+        "algo": algo,
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "seed": seed,
+        "config": asdict(config),
+        "env_steps": env_steps,
+        "labelled_states": rows[-1][1],
+        "wall_s": round(wall_s, 2),
+        "final_eval": dict(zip(CURVE_COLUMNS, rows[-1], strict=True)),
+        "command": command,
+        "versions": _versions(),
+        "machine": machine,
+    }
+    write_bytes_atomic(out_dir / "training.json", (json.dumps(record, indent=2) + "\n").encode())
+    return record
