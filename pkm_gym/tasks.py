@@ -128,9 +128,8 @@ def task_spec(
             line_of_sight=n_points != 1,
         )
     if view == EYE_IN_HAND and n_joints == 3:
-        # Wrist bent by J5 = 90 deg so the camera looks down at the board over more arm
-        # poses: of uniform arm poses, 5.2 % (PUMA) and 3.2 % (Js-10) see all four
-        # landmarks, against 0.17 % and 0.07 % with J5 = 0 (3000 draws each).
+        # Wrist bent by J5 = 90 deg so that the camera looks down at the board from
+        # some 30 times more arm poses than with J5 = 0 (docs/design-checks.md).
         held = list(base.held_q)
         held[4] = np.pi / 2
         return replace(
