@@ -15,6 +15,7 @@ import json
 import pickle
 import warnings
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import gymnasium as gym
@@ -38,6 +39,7 @@ from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 
 from pkm_gym.envs.options import EnvOptions
+from pkm_gym.envs.spaces import ERROR_BOUND, error_observation
 
 #: SB3's model file in a folder that ``pkm-gym train --out`` wrote.
 ZIP_FILE = "model.zip"
@@ -71,6 +73,9 @@ FREE_OPTIONS = frozenset(
         "privileged_info",
     }
 )
+#: Options whose part of the observation the controller computes from the rest when
+#: the env lacks it: ``error_obs`` (``obs["error"]`` from the achieved and desired goal).
+DERIVED_OPTIONS = frozenset({"error_obs"})
 #: Keyword arguments of ``gymnasium.make`` itself, not options of the env.
 MAKE_ARGUMENTS = frozenset(inspect.signature(gym.make).parameters) - {"id", "kwargs"}
 TRUST_HINT = "load it only from a source you trust, with --trust-model (python: trust=True)"
@@ -147,7 +152,8 @@ def _settings(env_id: str, kwargs: dict[str, Any]) -> dict[str, Any]:
         warnings.simplefilter("ignore", DeprecationWarning)  # records keep renamed options
         options = EnvOptions.from_kwargs(**{**gym.spec(env_id).kwargs, **given})
     settings = json.loads(json.dumps(dataclasses.asdict(options)))
-    return {key: value for key, value in settings.items() if key not in FREE_OPTIONS}
+    skipped = FREE_OPTIONS | DERIVED_OPTIONS
+    return {key: value for key, value in settings.items() if key not in skipped}
 
 
 def check_training_env(record_path: Path, env: gym.Env) -> None:
@@ -183,7 +189,8 @@ def open_model(path: Path, env: gym.Env, trust: bool) -> tuple[BasePolicy, Norma
     safe format, or SB3's ``.zip`` (or a folder holding ``model.zip``) only when ``trust``."""
     if path.is_dir() and (path / DESCRIPTION_FILE).is_file():
         check_training_env(path / TRAINING_FILE, env)
-        return load_policy(path, env), load_normalizer(path, env)
+        spaces_of = _with_error_space(env) if _trained_with_error(path) else env
+        return load_policy(path, spaces_of), load_normalizer(path, spaces_of)
     zip_path = path / ZIP_FILE if path.is_dir() else path
     if not zip_path.is_file():
         raise ValueError(
@@ -199,6 +206,22 @@ def open_model(path: Path, env: gym.Env, trust: bool) -> tuple[BasePolicy, Norma
     if record.is_file():
         check_training_env(record, env)
     return load_model(zip_path, env).policy, load_vecnormalize(zip_path)
+
+
+def _trained_with_error(folder: Path) -> bool:
+    """Whether the model in ``folder`` saw ``obs["error"]`` (its ``training.json``)."""
+    record = json.loads((folder / TRAINING_FILE).read_text())
+    return bool(record.get("env_kwargs", {}).get("error_obs", False))
+
+
+def _with_error_space(env: gym.Env) -> gym.Env | SimpleNamespace:
+    """``env``, or its spaces with ``error`` added when its observation lacks it."""
+    if "error" in env.observation_space.spaces:
+        return env
+    achieved = env.observation_space["achieved_goal"]
+    error = spaces.Box(-ERROR_BOUND, ERROR_BOUND, achieved.shape, np.float32)
+    observation = spaces.Dict({**env.observation_space.spaces, "error": error})
+    return SimpleNamespace(observation_space=observation, action_space=env.action_space)
 
 
 class SB3Policy(Controller):
@@ -217,6 +240,8 @@ class SB3Policy(Controller):
         self.path = resolve_model(path)
         self.policy, self.normalizer = open_model(self.path, env, trust)
         self.deterministic = bool(deterministic)
+        derive = "error" in self.policy.observation_space.spaces
+        self._error_scale = env.unwrapped.reward_fn.scale if derive else None
 
     def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
         pass  # the policy has no memory between steps
@@ -227,6 +252,9 @@ class SB3Policy(Controller):
     def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """Actions in [-1, 1] for one observation, or (N, n) for a batch of N (the
         policy has no memory, so arms of a vector env share it)."""
+        if self._error_scale is not None and "error" not in obs:
+            error = error_observation(obs["achieved_goal"], obs["desired_goal"], self._error_scale)
+            obs = {**obs, "error": error}
         if self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs)
         return self.policy.predict(obs, deterministic=self.deterministic)[0]
