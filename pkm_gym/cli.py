@@ -18,7 +18,7 @@ from pkm_gym.robots import ROBOTS
 if TYPE_CHECKING:
     from pkm_gym.benchmarks.suites import Suite
 
-CAMERAS = ("fixed_cam", "wrist_cam")
+CAMERAS = ("eye_to_hand", "eye_in_hand", "fixed_cam", "wrist_cam")  # the MJCF names too
 
 
 def _one_line(text: str) -> str:
@@ -359,26 +359,32 @@ def _add_trust_argument(parser: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pkm-gym`` and its subcommands."""
     parser = _Parser(prog="pkm-gym", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"pkm-gym {pkm_gym.__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     render = commands.add_parser(
         "render-model",
         help="render an arm from one of its cameras, with the projected markers drawn",
     )
     render.add_argument("--robot", choices=sorted(ROBOTS), default="puma560")
-    render.add_argument("--camera", choices=CAMERAS, default="fixed_cam")
+    render.add_argument(
+        "--camera",
+        choices=CAMERAS,
+        default="eye_to_hand",
+        help="eye_to_hand (the fixed camera) or eye_in_hand (the wrist camera)",
+    )
     render.add_argument("--out", type=_output_file, required=True, help="PNG file to write")
     render.add_argument(
         "--q",
         type=_parse_q,
         default=None,
         help="joint angles in degrees, comma-separated (default: a display pose; for "
-        "wrist_cam, a seeded configuration that sees every landmark)",
+        "eye_in_hand, a seeded configuration that sees every landmark)",
     )
     render.add_argument(
         "--size", type=int, nargs=2, default=(640, 480), metavar=("WIDTH", "HEIGHT")
     )
     render.add_argument(
-        "--seed", type=int, default=0, help="seed of the wrist_cam configuration search"
+        "--seed", type=int, default=0, help="seed of the eye_in_hand configuration search"
     )
     render.set_defaults(handler=_render_model)
 

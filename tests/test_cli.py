@@ -13,7 +13,7 @@ from pkm_gym.cli import main
 
 
 @pytest.mark.parametrize("robot", ["puma560", "js10"])
-@pytest.mark.parametrize("camera", ["fixed_cam", "wrist_cam"])
+@pytest.mark.parametrize("camera", ["eye_to_hand", "eye_in_hand", "fixed_cam"])
 def test_render_model_writes_png_with_markers(tmp_path, capsys, robot, camera) -> None:
     out = tmp_path / "view.png"
     assert (
