@@ -49,8 +49,10 @@ class EnvOptions:
     max_step: Annotated[float, Field(gt=0, le=3.15)] = 0.05  # rad per step, at most pi
     success_px: Positive = 1.0
     pixel_noise: NonNegative = 0.0  # px, standard deviation
-    camera_jitter_m: NonNegative = 0.0  # fixed camera position, standard deviation
-    camera_jitter_rad: NonNegative = 0.0  # fixed camera orientation, standard deviation
+    # Fixed camera pose noise, standard deviations: at most 0.1 m and 0.35 rad (20 deg),
+    # beyond which the camera is no longer aimed at the arm's working volume.
+    camera_jitter_m: Annotated[float, Field(ge=0, le=0.1)] = 0.0
+    camera_jitter_rad: Annotated[float, Field(ge=0, le=0.35)] = 0.0
     random_camera: bool = False  # fixed camera drawn at each reset (envs.random_camera)
     camera_error_m: Annotated[float, Field(ge=0, le=0.5)] = 0.0  # true camera off nominal
     camera_error_deg: Annotated[float, Field(ge=0, le=45)] = 0.0  # true camera turned
