@@ -67,7 +67,7 @@ class DaggerConfig:
     arms: int = 64  # episodes collected per iteration, one per vector-env arm
     horizon: int = 80  # env steps per collected episode
     beta_decay: float = 0.5  # expert share in iteration i: beta_decay ** i
-    epochs: int = 20  # passes over the aggregated data per refit
+    gradient_steps: int = 2000  # minibatches per refit, drawn from all data so far
     batch_size: int = 256
     learning_rate: float = 1e-3  # Adam
     net_arch: tuple[int, ...] = (256, 256)
@@ -139,27 +139,24 @@ def fit(
     config: DaggerConfig,
     generator: torch.Generator,
 ) -> float:
-    """Fit ``policy``'s deterministic action to ``labels`` (mean squared error, Adam);
-    returns the last epoch's mean loss."""
+    """Fit ``policy``'s deterministic action to ``labels`` (mean squared error, Adam,
+    ``config.gradient_steps`` minibatches drawn uniformly, so a refit costs the same
+    however much data there is); returns the mean loss of the last 100 minibatches."""
     inputs = {key: torch.as_tensor(value) for key, value in observations.items()}
     targets = torch.as_tensor(labels)
     optimiser = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
     policy.set_training_mode(True)
-    loss_sum = 0.0
-    for _ in range(config.epochs):
-        order = torch.randperm(len(targets), generator=generator)
-        loss_sum, batches = 0.0, 0
-        for start in range(0, len(order), config.batch_size):
-            index = order[start : start + config.batch_size]
-            actions = policy.get_distribution({k: v[index] for k, v in inputs.items()}).mode()
-            loss = torch.mean((actions - targets[index]) ** 2)
-            optimiser.zero_grad()
-            loss.backward()
-            optimiser.step()
-            loss_sum, batches = loss_sum + float(loss.detach()), batches + 1
-        loss_sum /= batches
+    losses = []
+    for _ in range(config.gradient_steps):
+        index = torch.randint(len(targets), (config.batch_size,), generator=generator)
+        actions = policy.get_distribution({k: v[index] for k, v in inputs.items()}).mode()
+        loss = torch.mean((actions - targets[index]) ** 2)
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        losses.append(float(loss.detach()))
     policy.set_training_mode(False)
-    return loss_sum
+    return float(np.mean(losses[-100:]))
 
 
 def evaluate(policy: ActorCriticPolicy, vector: gym.vector.VectorEnv) -> np.ndarray:

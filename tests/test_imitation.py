@@ -77,7 +77,7 @@ def test_at_beta_zero_the_student_acts_and_the_expert_watches() -> None:
 
 
 def test_imitate_writes_a_student_that_loads_as_sb3(tmp_path: Path) -> None:
-    config = DaggerConfig(iterations=2, arms=8, horizon=30, epochs=2)
+    config = DaggerConfig(iterations=2, arms=8, horizon=30, gradient_steps=20)
     record = imitate(ENV_ID, KWARGS, tmp_path, config, seed=1, command="test")
     assert record["algo"] == "dagger" and record["env_steps"] > 0
     assert json.loads((tmp_path / "training.json").read_text())["command"] == "test"
