@@ -48,7 +48,7 @@ class EnvOptions:
     image_size: Annotated[tuple[int, int], Field(strict=False)] = (640, 480)
     max_step: Annotated[float, Field(gt=0, le=3.15)] = 0.05  # rad per step, at most pi
     success_px: Positive = 1.0
-    pixel_noise: NonNegative = 0.0  # px, standard deviation
+    pixel_noise: Annotated[float, Field(ge=0, le=20)] = 0.0  # px, standard deviation
     # Fixed camera pose noise, standard deviations: at most 0.1 m and 0.35 rad (20 deg),
     # beyond which the camera is no longer aimed at the arm's working volume.
     camera_jitter_m: Annotated[float, Field(ge=0, le=0.1)] = 0.0
@@ -76,6 +76,13 @@ class EnvOptions:
     privileged_info: bool = False
 
     def __post_init__(self) -> None:
+        if self.margin_px < 3 * self.pixel_noise:
+            _refuse(
+                "margin_px",
+                self.margin_px,
+                f"at least 3 x pixel_noise={self.pixel_noise:g} px, so that noisy features "
+                "of a sampled task stay inside the image",
+            )
         width, height = self.image_size
         if min(width, height) < MIN_IMAGE_SIZE:
             _refuse("image_size", self.image_size, f"at least {MIN_IMAGE_SIZE} px a side")
