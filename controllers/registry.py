@@ -11,6 +11,7 @@ from typing import Any
 import gymnasium as gym
 from pkm_gym.controllers.base import Controller
 from pkm_gym.controllers.broyden import BroydenController
+from pkm_gym.controllers.extras import require_extra
 from pkm_gym.controllers.ibvs import IBVSExactController, IBVSGoalController
 from pkm_gym.controllers.ibvs_calibrated import IBVSCalibratedController
 from pkm_gym.controllers.pkm import PKMController
@@ -73,6 +74,7 @@ def make(name: str, env: gym.Env, **params: Any) -> Controller:
     (``controllers.shipped_models``) and ``"sb3:PATH"`` a model of one's own: a folder
     that ``pkm-gym train --out`` wrote, or with ``trust=True`` a pickle-based SB3 file."""
     if name.startswith(SB3_PREFIX):
+        require_extra("rl", f"controller {name!r}")
         from pkm_gym.controllers.learned import SB3Policy
 
         valid = ["deterministic", "trust"]

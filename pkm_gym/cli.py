@@ -211,7 +211,7 @@ def _bench(args: argparse.Namespace) -> int:
         from pkm_gym.benchmarks.ray_backend import import_ray
 
         import_ray()
-    suites = _suites(args, folder if resume else None)
+    suites = _without_missing_policies(_suites(args, folder if resume else None))
     if args.trust_model:
         suites = [_trusting(suite) for suite in suites]
     result = bench(
@@ -525,6 +525,41 @@ def _check_env(args: argparse.Namespace) -> None:
         raise ValueError(f"--env-kwargs: {error}") from error
 
 
+def _without_missing_policies(suites: list) -> list:
+    """``suites`` as they are, or, without the rl extra, without the learned policies a
+    suite lists for itself (``extra_controllers``), saying so in one line; policies named
+    with ``--controllers`` still fail, naming the extra."""
+    from dataclasses import replace
+
+    from pkm_gym.controllers.extras import EXTRAS, has_extra
+
+    if has_extra("rl"):
+        return suites
+    kept, skipped = [], set()
+    for suite in suites:
+        extra = tuple(spec for spec in suite.extra_controllers if not spec.startswith("sb3:"))
+        skipped |= set(suite.extra_controllers) - set(extra)
+        kept.append(replace(suite, extra_controllers=extra))
+    if skipped:
+        print(
+            f"skipping {', '.join(sorted(skipped))}: learned policies need the rl extra: "
+            f"{EXTRAS['rl'][1]}",
+            file=sys.stderr,
+        )
+    return kept
+
+
+def _named_extra(error: Exception) -> Exception:
+    """A ModuleNotFoundError of an optional extra's module as the extra to install."""
+    from pkm_gym.controllers.extras import EXTRAS, MissingExtraError, extra_of
+
+    if isinstance(error, ModuleNotFoundError) and error.name and extra_of(error.name):
+        name = extra_of(error.name)
+        hint = EXTRAS[name][1]
+        return MissingExtraError(f"{error.name} is missing: this needs the {name} extra: {hint}")
+    return error
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``pkm-gym``: returns 0, or exits with one line on stderr, status 2
     for bad arguments or values and 1 when the run fails (``--debug`` shows the
@@ -540,8 +575,10 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as error:
         if args.debug:
             raise
+        error = _named_extra(error)
         usage = isinstance(error, ValueError)
-        message = str(error) if usage or isinstance(error, OSError) else repr(error)
+        plain = usage or isinstance(error, OSError | ImportError)
+        message = str(error) if plain else repr(error)
         line = f"{parser.prog} {args.command}: error: {_one_line(message)}"
         parser.exit(2 if usage else 1, line + "\n")
 
