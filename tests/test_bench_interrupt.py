@@ -87,6 +87,7 @@ def _stop(process: subprocess.Popen, folder: Path, after: int, how: signal.Signa
     return code
 
 
+@pytest.mark.slow
 def test_interrupted_runs_resume_to_the_clean_records(tmp_path, clean) -> None:
     folder = tmp_path / "run"
     first = _start(
@@ -126,6 +127,7 @@ def test_interrupted_runs_resume_to_the_clean_records(tmp_path, clean) -> None:
     assert _untimed(read_records(folder / EPISODES)) == clean
 
 
+@pytest.mark.slow
 def test_a_killed_worker_costs_nothing(tmp_path, clean) -> None:
     folder = tmp_path / "run"
     run = _start(

@@ -48,6 +48,7 @@ def _no_timing(record: dict) -> dict:
     return {k: v for k, v in record.items() if k != "wall_ms_per_step"}
 
 
+@pytest.mark.slow
 def test_dead_workers_retry_once_then_record_a_crash(tmp_path) -> None:
     jobs = plan_jobs([SUITE])
     with LocalPool([SUITE], 2, functools.partial(_dying, tmp_path)) as pool:

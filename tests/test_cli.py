@@ -87,6 +87,7 @@ def test_gl_default_respects_the_user() -> None:
     assert (chosen, kept) == ("egl", "osmesa")
 
 
+@pytest.mark.slow
 def test_figures_command_writes_the_checked_figures(tmp_path, capsys) -> None:
     out = tmp_path / "figures"
     assert main(["figures", "--quick", "--out", str(out)]) == 0

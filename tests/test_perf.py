@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from pkm_gym.benchmarks.perf import TARGETS, cases
 
 from pkm_gym.cli import main
 
 
+@pytest.mark.slow
 def test_quick_perf_writes_every_case_and_target(tmp_path, capsys) -> None:
     out = tmp_path / "perf.json"
     assert main(["perf", "--quick", "--quiet", "--out", str(out)]) == 0

@@ -42,6 +42,7 @@ def test_ppo_with_vecnormalize_learns_on_batched_arms() -> None:
     assert env.obs_rms["observation"].count > 500  # statistics came from the batch
 
 
+@pytest.mark.slow
 def test_sac_with_her_learns_on_batched_arms() -> None:
     env = make_sb3_vector_env(
         "pkm_gym/Puma560EyeToHand-v0", 4, n_joints=3, reward="sparse", max_episode_steps=20
