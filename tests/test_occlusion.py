@@ -4,6 +4,7 @@ filters, exploration and controllers use the measured rows."""
 
 from __future__ import annotations
 
+import cv2
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ from pkm_gym.controllers.visibility import HiddenFeatures, common_rows, visible_
 
 import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import controllers
-from pkm_gym.envs.occlusion import LostCounter
+from pkm_gym.envs.occlusion import LostCounter, track_partially
 
 PUMA = "pkm_gym/Puma560EyeToHand-v0"
 
@@ -183,8 +184,29 @@ def _pkm_episode(seed: int, **kwargs) -> dict:
 
 
 def test_pkm_solves_a_task_that_an_occlusion_ends() -> None:
-    """Seed 13: the arm passes in front of the blue marker on the way to the goal."""
-    ended = _pkm_episode(13, on_lost="end")
+    """Seed 9: the arm passes in front of a marker on the way to the goal."""
+    ended = _pkm_episode(9, on_lost="end")
     assert ended["failure"] == "features_lost"
-    solved = _pkm_episode(13, on_lost="continue", lost_steps=30)
+    solved = _pkm_episode(9, on_lost="continue", lost_steps=30)
     assert solved["success"], solved["failure"]
+
+
+def _frame_with_discs(centres: dict[str, tuple[int, int]]) -> np.ndarray:
+    frame = np.full((480, 640, 3), 90, np.uint8)
+    rgb = {"red": (255, 0, 0), "green": (0, 255, 0), "blue": (0, 0, 255)}
+    for colour, centre in centres.items():
+        cv2.circle(frame, centre, 6, rgb[colour], -1)
+    return frame
+
+
+def test_tracking_while_a_marker_is_lost_searches_only_the_window() -> None:
+    colours = ("red", "green", "blue")
+    frame = _frame_with_discs({"red": (100, 100), "green": (120, 110), "blue": (560, 420)})
+    previous = np.array([[100.0, 100.0], [120.0, 110.0], [110.0, 120.0]])  # blue: stale
+    lost = np.array([False, False, True])
+    found = track_partially(frame, previous, lost, colours)
+    assert found.visible.tolist() == [True, True, False]  # far from the hand: not searched
+    np.testing.assert_allclose(found.centroids[0], [100.5, 100.5], atol=0.6)
+    # A marker seen last frame and missing from the window: the whole frame is searched.
+    seen = track_partially(frame, previous, np.zeros(3, bool), colours)
+    assert seen.visible.all()

@@ -6,8 +6,42 @@ from __future__ import annotations
 
 import numpy as np
 
-from pkm_gym.features import Detection
+from pkm_gym.features import TRACK_MARGIN_PX, Detection, detect_markers
 from pkm_gym.sensor import Sensor
+
+
+def track_partially(
+    frame: np.ndarray,
+    previous: np.ndarray,
+    lost: np.ndarray,
+    colours: tuple[str, ...],
+    margin_px: int = TRACK_MARGIN_PX,
+) -> Detection:
+    """The markers of ``colours`` in an RGB ``frame``, searched while some (``lost``,
+    k) are hidden: in the window around every ``previous`` centroid (k, 2; px; the
+    hidden ones' last values too) widened by ``margin_px``, which holds a hidden marker
+    where it reappears beside the others on the hand. The whole frame is searched only
+    when a marker seen last frame is missing from the window (it may have left it), not
+    every frame while one stays hidden: that would cost another render's time."""
+    height, width = frame.shape[:2]
+    x0, y0 = np.maximum(np.floor(previous.min(axis=0) - margin_px).astype(int), 0)
+    x1 = min(int(np.ceil(previous[:, 0].max() + margin_px)), width)
+    y1 = min(int(np.ceil(previous[:, 1].max() + margin_px)), height)
+    window = detect_markers(frame[y0:y1, x0:x1], colours)
+    if not np.all(window.visible | lost):
+        return detect_markers(frame, colours)
+    return Detection(window.centroids + (x0, y0), window.visible, window.areas)
+
+
+def detect_tracked(
+    sensor: Sensor, frame: np.ndarray, previous: np.ndarray | None, lost: np.ndarray
+) -> Detection:
+    """The sensor's detection in ``frame``: the whole frame without ``previous``
+    centroids (k, 2; px), else tracked around them, by ``track_partially`` while some
+    markers are ``lost`` (k)."""
+    if previous is not None and lost.any():
+        return track_partially(frame, previous, lost, sensor.colours)
+    return sensor.detect(frame, previous)
 
 
 def partial_features(

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from pkm_gym.assets import load_model
-from pkm_gym.envs.occlusion import LostCounter, partial_features
+from pkm_gym.envs.occlusion import LostCounter, detect_tracked, partial_features
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.pose_error import pose_error
 from pkm_gym.envs.reward import FeatureReward
@@ -146,17 +146,14 @@ class PKMEnv(gym.Env, EzPickle):
         if self.options.features == "image":
             tracking = data is self.data and self._tracking
             previous = self.features_px.reshape(-1, 2) if tracking else None
-            # A marker lost last frame: search the whole frame at once, not a window first.
-            window = None if self._lost.any_lost else previous
-            detection = self.sensor.detect(self._feature_frame(data), window)
-            if not detection.visible.all():
+            frame, lost = self._feature_frame(data), self._lost.steps > 0
+            found = detect_tracked(self.sensor, frame, previous, lost)
+            if not found.visible.all():
                 if self.options.on_lost == "continue" and data is self.data:
-                    return partial_features(
-                        self.sensor, detection, pixels, previous, self.np_random
-                    )
-                kept = np.where(detection.visible[:, None], detection.centroids, pixels)
-                return kept.ravel(), detection.visible, "features_lost"
-            pixels = detection.centroids
+                    return partial_features(self.sensor, found, pixels, previous, self.np_random)
+                kept = np.where(found.visible[:, None], found.centroids, pixels)
+                return kept.ravel(), found.visible, "features_lost"
+            pixels = found.centroids
         pixels = self.sensor.add_noise(pixels, self.np_random)
         corner = self.sensor.image_corner
         if pixels.min() >= 0.0 and (pixels <= corner).all():
