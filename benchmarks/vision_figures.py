@@ -109,7 +109,7 @@ def _bars(axis: plt.Axes, groups: list[tuple[str, list[dict[str, Any]]]]) -> Non
         axis.bar(x, [rate.get(name, np.nan) for name in names], width, label=label)
     axis.set_xticks(np.arange(len(names)), names, rotation=20, fontsize=8)
     axis.set_ylabel("success (%)")
-    axis.set_ylim(0, 105)
+    axis.set_ylim(0, 119)
 
 
 def plot_random_cameras(rows: list[dict[str, Any]], path: Path) -> None:
@@ -122,6 +122,7 @@ def plot_random_cameras(rows: list[dict[str, Any]], path: Path) -> None:
         ("random cameras, image", _rows(rows, "random camera image")),
     ]
     _bars(axis, [(label, chosen) for label, chosen in groups if chosen])
+    axis.legend(fontsize=7, ncol=2, loc="upper center")
     axis.set_title("6-joint PUMA 560, 100 tasks (random: one camera pose per task)", fontsize=9)
     _finish(figure, axis, path)
 
@@ -147,6 +148,64 @@ def plot_image_vs_model(rows: list[dict[str, Any]], path: Path) -> None:
     save_figure(figure, path)
 
 
+def _percent(rate: float | None) -> str:
+    return "-" if rate is None else f"{100 * rate:.0f}"
+
+
+def _grid_table(lines: dict[str, list[tuple[float, float]]], header: str, unit: str) -> str:
+    """Markdown: a row per line (controller), a column per level, success in %."""
+    levels = sorted({level for points in lines.values() for level, _ in points})
+    out = [f"| {header} | " + " | ".join(f"{level:g} {unit}" for level in levels) + " |"]
+    out.append("|---|" + "---|" * len(levels))
+    for name, points in lines.items():
+        rate = dict(points)
+        out.append(f"| {name} | " + " | ".join(_percent(rate.get(lv)) for lv in levels) + " |")
+    return "\n".join(out) + "\n"
+
+
+def tables_markdown(records: list[dict[str, Any]], rows: list[dict[str, Any]]) -> str:
+    """The tables behind the figures: success (%) per controller and level or env."""
+    parts = []
+    if _rows(rows, "noise "):
+        lines = _sweep(records, _rows(rows, "noise "), "pixel_noise")
+        parts += ["Success (%) against pixel noise sigma:\n", _grid_table(lines, "", "px")]
+    for prefix, what in (("calibration ", "model"), ("image calibration ", "image")):
+        if _rows(rows, prefix):
+            chosen = _sweep(records, _rows(rows, prefix), "camera_error_m")
+            lines = {name: [(1000 * x, y) for x, y in pts] for name, pts in chosen.items()}
+            parts += [
+                f"Success (%) against calibration error, {what} features:\n",
+                _grid_table(lines, "", "mm/deg/%"),
+            ]
+    envs = [r["suite"].removeprefix("image ") for r in _rows(rows, "image ")]
+    envs = [e for e in dict.fromkeys(envs) if not e.startswith("calibration")]
+    if envs:
+        table = ["| env | controller | model | image | image - model |", "|---|---|---|---|---|"]
+        for env in envs:
+            model = {r["controller"]: r["success_rate"] for r in _rows(rows, f"model {env}")}
+            for row in _rows(rows, f"image {env}"):
+                name, image = row["controller"], row["success_rate"]
+                base = model.get(name)
+                gap = "-" if base is None else f"{100 * (image - base):+.0f}"
+                table.append(f"| {env} | {name} | {_percent(base)} | {_percent(image)} | {gap} |")
+        parts += ["Success (%), model against image features:\n", "\n".join(table) + "\n"]
+    cameras = [("random camera model", "model"), ("random camera image", "image")]
+    if any(_rows(rows, prefix) for prefix, _ in cameras):
+        table = [
+            "| features | controller | success | median iters | failures |",
+            "|---|---|---|---|---|",
+        ]
+        for prefix, what in cameras:
+            for row in _rows(rows, prefix):
+                iterations = row["median_iterations"]
+                table.append(
+                    f"| {what} | {row['controller']} | {_percent(row['success_rate'])} | "
+                    f"{'-' if iterations is None else f'{iterations:g}'} | {row['failures']} |"
+                )
+        parts += ["Random cameras, 6-joint PUMA 560:\n", "\n".join(table) + "\n"]
+    return "\n".join(parts)
+
+
 def _finish(figure: plt.Figure, axis: plt.Axes, path: Path) -> None:
     axis.grid(alpha=0.3)
     axis.legend(fontsize=7)
@@ -155,11 +214,13 @@ def _finish(figure: plt.Figure, axis: plt.Axes, path: Path) -> None:
 
 
 def write_vision_report(records: list[dict[str, Any]], out_dir: Path) -> list[dict[str, Any]]:
-    """summary.csv, summary.md and ``FIGURES`` into ``out_dir``; returns the rows."""
+    """summary.csv, summary.md, tables.md (``tables_markdown``) and ``FIGURES`` into
+    ``out_dir``; returns the rows."""
     rows = summarise(records)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out_dir / "summary.csv", summary_csv(rows))
     write_text_atomic(out_dir / "summary.md", summary_markdown(rows))
+    write_text_atomic(out_dir / "tables.md", tables_markdown(records, rows))
     noise, calibration, cameras, image = FIGURES
     if _rows(rows, "noise "):
         plot_noise(records, rows, out_dir / noise)
