@@ -175,7 +175,8 @@ def test_pkm_acts_the_same_with_either_filter() -> None:
 # ----- registry -----------------------------------------------------------------------
 def test_make_rejects_unknown_names_and_parameters() -> None:
     env = make_env(PUMA_E2H)
-    with pytest.raises(ValueError, match="valid: broyden, ibvs-calibrated, ibvs-exact, ibvs-goal, pkm"):
+    valid = "valid: broyden, ibvs-calibrated, ibvs-exact, ibvs-goal, pkm"
+    with pytest.raises(ValueError, match=valid):
         controllers.make("pid", env)
     with pytest.raises(ValueError, match="unknown parameters \\['gamma'\\]"):
         controllers.make("pkm", env, gamma=2.0)
