@@ -26,6 +26,14 @@ from pkm_gym.cli import main  # noqa: E402
 
 REFERENCE = Path(__file__).parent / "data" / "shipped_model_actions.npz"
 SAC_3J = "puma560_eye_to_hand_3j_sac"
+#: The models converted from SB3 zips, whose reference actions REFERENCE holds.
+CONVERTED = (SAC_3J, "puma560_eye_to_hand_3j_ppo", "puma560_eye_to_hand_6j_sac")
+#: The models written in the safe format by training itself (docs/learned.md).
+TRAINED_SAFE = (
+    "puma560_eye_to_hand_3j_dagger",
+    "puma560_eye_to_hand_6j_dagger",
+    "puma560_eye_in_hand_3j_dagger",
+)
 OBS_KEYS = ("achieved_goal", "desired_goal", "observation")
 
 
@@ -73,11 +81,7 @@ def test_the_payload_is_real(tmp_path, marker) -> None:
 
 
 def test_shipped_models_hold_no_pickle_and_load_without_unpickling(monkeypatch) -> None:
-    assert set(shipped_models()) == {
-        SAC_3J,
-        "puma560_eye_to_hand_3j_ppo",
-        "puma560_eye_to_hand_6j_sac",
-    }
+    assert set(shipped_models()) == {*CONVERTED, *TRAINED_SAFE}
     files = {path.suffix for path in MODELS_DIR.rglob("*") if path.is_file()}
     assert files == {".json", ".safetensors", ".csv", ".png"}
 
@@ -93,7 +97,7 @@ def test_shipped_models_hold_no_pickle_and_load_without_unpickling(monkeypatch) 
         assert controllers.make(f"sb3:{name}", env).policy is not None
 
 
-@pytest.mark.parametrize("name", sorted(shipped_models()))
+@pytest.mark.parametrize("name", CONVERTED)
 def test_shipped_models_act_as_the_original_zips(name) -> None:
     """Reference actions of the SB3 zips the models were trained to, recorded on these
     observations before the zips were converted and removed."""
