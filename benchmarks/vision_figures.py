@@ -29,6 +29,20 @@ def _rows(rows: list[dict[str, Any]], prefix: str) -> list[dict[str, Any]]:
     return [row for row in rows if row["suite"].startswith(prefix)]
 
 
+def _suite(rows: list[dict[str, Any]], name: str) -> list[dict[str, Any]]:
+    return [row for row in rows if row["suite"] == name]
+
+
+#: The image suite with a lost marker ending the episode, beside its default twin.
+ENDING = " on_lost=end"
+
+
+def _image_envs(rows: list[dict[str, Any]]) -> list[str]:
+    """The envs (id and joints) with an ``image`` suite and a ``model`` twin."""
+    envs = [row["suite"].removeprefix("image ") for row in _rows(rows, "image ")]
+    return [env for env in dict.fromkeys(envs) if _suite(rows, f"model {env}")]
+
+
 def _level(records: list[dict[str, Any]], suite: str, key: str) -> float:
     """The env option ``key`` of ``suite``'s records."""
     return float(next(r for r in records if r["suite"] == suite)["env_kwargs"][key])
@@ -116,10 +130,10 @@ def plot_random_cameras(rows: list[dict[str, Any]], path: Path) -> None:
     """Success (%) per controller with the nominal camera and with random cameras."""
     figure, axis = plt.subplots(figsize=(7.0, 3.8))
     groups = [
-        ("nominal camera, model", _rows(rows, "model Puma560EyeToHand 6j")),
-        ("random cameras, model", _rows(rows, "random camera model")),
-        ("nominal camera, image", _rows(rows, "image Puma560EyeToHand 6j")),
-        ("random cameras, image", _rows(rows, "random camera image")),
+        ("nominal camera, model", _suite(rows, "model Puma560EyeToHand 6j")),
+        ("random cameras, model", _suite(rows, "random camera model")),
+        ("nominal camera, image", _suite(rows, "image Puma560EyeToHand 6j")),
+        ("random cameras, image", _suite(rows, "random camera image")),
     ]
     _bars(axis, [(label, chosen) for label, chosen in groups if chosen])
     axis.legend(fontsize=7, ncol=2, loc="upper center")
@@ -130,16 +144,16 @@ def plot_random_cameras(rows: list[dict[str, Any]], path: Path) -> None:
 def plot_image_vs_model(rows: list[dict[str, Any]], path: Path) -> None:
     """A panel per env (id and joints): success (%) per controller, image features
     against model features on the same tasks."""
-    envs = [row["suite"].removeprefix("image ") for row in _rows(rows, "image ")]
-    envs = [env for env in dict.fromkeys(envs) if not env.startswith("calibration")]
+    envs = _image_envs(rows)
     columns = 4
     figure, axes = plt.subplots(
         -(-len(envs) // columns), columns, figsize=(16, 7), squeeze=False, sharey=True
     )
     for axis, env in zip(axes.ravel(), envs, strict=False):
-        image = _rows(rows, f"image {env}")
-        model = [r for r in _rows(rows, f"model {env}") if r["controller"] != "pkm[law=gradient]"]
-        _bars(axis, [("model", model), ("image", image)])
+        model = [r for r in _suite(rows, f"model {env}") if r["controller"] != "pkm[law=gradient]"]
+        groups = [("model", model), ("image", _suite(rows, f"image {env}"))]
+        ending = _suite(rows, f"image {env}{ENDING}")
+        _bars(axis, groups + ([("image, on_lost=end", ending)] if ending else []))
         axis.set_title(env, fontsize=9)
     for axis in axes.ravel()[len(envs) :]:
         axis.set_visible(False)
@@ -177,17 +191,25 @@ def tables_markdown(records: list[dict[str, Any]], rows: list[dict[str, Any]]) -
                 f"Success (%) against calibration error, {what} features:\n",
                 _grid_table(lines, "", "mm/deg/%"),
             ]
-    envs = [r["suite"].removeprefix("image ") for r in _rows(rows, "image ")]
-    envs = [e for e in dict.fromkeys(envs) if not e.startswith("calibration")]
+    envs = _image_envs(rows)
     if envs:
-        table = ["| env | controller | model | image | image - model |", "|---|---|---|---|---|"]
+        table = [
+            "| env | controller | model | image | image - model | image, on_lost=end |",
+            "|---|---|---|---|---|---|",
+        ]
         for env in envs:
-            model = {r["controller"]: r["success_rate"] for r in _rows(rows, f"model {env}")}
-            for row in _rows(rows, f"image {env}"):
+            model = {r["controller"]: r["success_rate"] for r in _suite(rows, f"model {env}")}
+            ending = {
+                r["controller"]: r["success_rate"] for r in _suite(rows, f"image {env}{ENDING}")
+            }
+            for row in _suite(rows, f"image {env}"):
                 name, image = row["controller"], row["success_rate"]
                 base = model.get(name)
                 gap = "-" if base is None else f"{100 * (image - base):+.0f}"
-                table.append(f"| {env} | {name} | {_percent(base)} | {_percent(image)} | {gap} |")
+                table.append(
+                    f"| {env} | {name} | {_percent(base)} | {_percent(image)} | {gap} | "
+                    f"{_percent(ending.get(name))} |"
+                )
         parts += ["Success (%), model against image features:\n", "\n".join(table) + "\n"]
     cameras = [("random camera model", "model"), ("random camera image", "image")]
     if any(_rows(rows, prefix) for prefix, _ in cameras):
