@@ -78,4 +78,5 @@ def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
     folder, nq, n_models = result.stdout.split()
     assert Path(folder) == target / "pkm_gym" / "_assets" / "mjcf"
     assert nq == "6"
-    assert n_models == "3"
+    shipped = {path.parent.name for path in (ROOT / "controllers" / "models").glob("*/policy.json")}
+    assert int(n_models) == len(shipped) >= 3
