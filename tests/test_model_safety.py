@@ -34,6 +34,7 @@ TRAINED_SAFE = (
     "puma560_eye_to_hand_6j_dagger",
     "puma560_eye_in_hand_3j_dagger",
     "puma560_eye_to_hand_3j_sac_log",
+    "puma560_eye_to_hand_3j_ppo_log",
 )
 OBS_KEYS = ("achieved_goal", "desired_goal", "observation")
 
