@@ -91,3 +91,16 @@ def test_imitate_writes_a_student_that_loads_as_sb3(tmp_path: Path) -> None:
         policy.reset(obs, info)
         action = policy.act(obs, info)
         assert action.shape == (3,) and np.all(np.abs(action) <= 1.0)
+
+
+def test_the_learners_env_options_log_reward_and_error_observation() -> None:
+    env = gym.make(ENV_ID, **KWARGS, reward="log")
+    obs, info = env.reset(seed=2)
+    error_px = (info["goal_px"] - info["features_px"]).ravel()
+    np.testing.assert_allclose(np.sinh(obs["error"]), error_px, rtol=1e-4, atol=1e-3)
+    obs, reward, *_, info = env.step(np.zeros(3))
+    assert reward == pytest.approx(-np.log1p(info["rms_px"]) / np.log(101.0), rel=1e-5)
+    vector = _vector(ENV_ID, KWARGS, 2, 10)
+    batch, _ = vector.reset(seed=0)
+    assert batch["error"].shape == (2, 8) and vector.single_observation_space["error"].shape == (8,)
+    assert "error" not in gym.make(ENV_ID, n_joints=3).observation_space.spaces
