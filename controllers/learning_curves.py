@@ -46,16 +46,18 @@ def plot_learning_vs_controller(
     imitation run, a point per SB3 run in ``evals`` (its bench ``summary.csv``), and
     ``reference`` (a bench row) as a horizontal line; an SB3 run is scored by the first
     row of its ``evals`` summary."""
+    from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(10.0, 4.0), dpi=100, layout="constrained")
+    palette = colormaps["tab20"]
+    figure = Figure(figsize=(12.0, 4.2), dpi=100, layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.subplots(1, 2, sharey=True)
     for axis, (threshold, column) in zip(axes, THRESHOLDS, strict=True):
         for colour, (label, folder) in enumerate(sorted(runs.items())):
             record = json.loads((folder / "training.json").read_text())
-            style = {"color": f"C{colour}", "label": label}
+            style = {"color": palette(colour % 20), "label": label}
             if record["algo"] in IMITATION:
                 curve = _rows(folder / "learning_curve.csv")
                 steps = np.array([float(row["env_steps"]) for row in curve])
@@ -71,7 +73,8 @@ def plot_learning_vs_controller(
         axis.set_title(f"final-step RMS error <= {threshold} px", fontsize=9)
         axis.grid(alpha=0.3)
     axes[0].set_ylabel("fraction of tasks")
-    axes[1].legend(fontsize=7, loc="center right")
+    handles, labels = axes[1].get_legend_handles_labels()
+    figure.legend(handles, labels, fontsize=7, loc="outside right upper")
     figure.suptitle(title, fontsize=9)
     figure.savefig(path)
 
@@ -97,7 +100,7 @@ def main() -> None:
         pkm,
         "pkm (no training)",
         learned / "learning_vs_pkm.png",
-        "Puma560EyeToHand, 3 joints, start within 1 rad: curves on 100 fixed tasks "
+        "Puma560EyeToHand, 3 joints, start within 1 rad\ncurves: 100 fixed tasks "
         "(imitation), points on the bench's 100 seeded tasks (SB3); 2-core x86_64 CPU",
     )
 
