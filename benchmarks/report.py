@@ -21,6 +21,8 @@ from pkm_gym.atomic_files import atomic_path, write_text_atomic  # noqa: E402
 
 #: Final-step error thresholds (px) of the precision columns and their plot.
 THRESHOLDS_PX = (1.0, 2.0, 5.0, 10.0)
+#: A controller's colour in the plots: RGBA.
+Colour = tuple[float, float, float, float]
 COLUMNS = [
     "suite",
     "controller",
@@ -168,19 +170,21 @@ def _grid(count: int) -> tuple[plt.Figure, np.ndarray]:
 def _plot_per_suite(
     records: list[dict[str, Any]],
     path: Path,
-    draw: Callable[[plt.Axes, list[dict[str, Any]], str, str], None],
+    draw: Callable[[plt.Axes, list[dict[str, Any]], Colour, str], None],
     finish: Callable[[plt.Axes, str], None],
 ) -> None:
     """A panel per suite: ``draw(axis, episodes, colour, controller)`` for each controller
-    that ran on it, then ``finish(axis, suite)``; the legend goes on the first panel."""
+    that ran on it (a colour of its own, up to 20), then ``finish(axis, suite)``; the
+    legend goes on the first panel."""
     suites, names = _suites(records), _controllers(records)
     figure, axes = _grid(len(suites))
     groups = _groups(records)
+    palette = plt.get_cmap("tab10" if len(names) <= 10 else "tab20")  # tab10: the C0-C9 cycle
     for axis, suite in zip(axes, suites, strict=False):
         for colour, name in enumerate(names):
             episodes = groups.get((suite, name))
             if episodes:
-                draw(axis, episodes, f"C{colour}", name)
+                draw(axis, episodes, palette(colour % palette.N), name)
         finish(axis, suite)
         axis.set_title(suite, fontsize=9)
         axis.grid(alpha=0.3)
@@ -193,7 +197,7 @@ def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
     """Median RMS error (px) against iteration, quartiles shaded, per controller; an
     episode that has ended keeps its final error."""
 
-    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: str, name: str) -> None:
+    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str) -> None:
         episodes = [e for e in episodes if e["errors_px"]]  # a crashed worker's has none
         if not episodes:
             return
@@ -224,7 +228,7 @@ def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
 def plot_success_vs_budget(records: list[dict[str, Any]], path: Path) -> None:
     """Fraction of episodes solved within an iteration budget, per controller."""
 
-    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: str, name: str) -> None:
+    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str) -> None:
         budgets = np.arange(0, max(e["iterations"] for e in episodes) + 1)
         solved = np.array([e["iterations"] if e["success"] else np.inf for e in episodes])
         rate = [(solved <= b).mean() for b in budgets]
@@ -243,7 +247,7 @@ def plot_success_vs_threshold(records: list[dict[str, Any]], path: Path) -> None
     scale), per controller; the env's success threshold dashed."""
     thresholds = np.logspace(-2, 2.5, 200)
 
-    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: str, name: str) -> None:
+    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str) -> None:
         finals = np.array([f for f in map(_final_px, episodes) if f is not None], dtype=float)
         rate = [(finals <= t).sum() / len(episodes) for t in thresholds]
         axis.step(thresholds, rate, where="post", color=colour, label=name)
