@@ -50,12 +50,13 @@ def test_shipped_suites_are_the_benchmarks_suites() -> None:
         (env, kwargs, tuple(seeds)) for env, kwargs, seeds in expected
     ]
     assert all(suite.controllers == COMMON for suite in default)
-    assert [s.extra_controllers for s in default[:3]] == [
-        _policies("3j_sac", "3j_ppo"),
-        _policies("6j_sac"),
+    assert [s.extra_controllers for s in default[:4]] == [
+        _policies("3j_sac", "3j_ppo", "3j_sac_log", "3j_ppo_log", "3j_dagger"),
+        _policies("6j_sac", "6j_dagger"),
+        ("sb3:puma560_eye_in_hand_3j_dagger",),
         (),
     ]
-    assert all(not suite.extra_controllers for suite in default[2:])
+    assert all(not suite.extra_controllers for suite in default[3:])
     names = [suite.name for suite in default]
     assert names[0] == "Puma560EyeToHand 3j" and names[8] == "Puma560EyeToHand 6j image"
     assert len(set(names + [smoke.name])) == len(default) + 1  # no name shared
