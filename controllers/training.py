@@ -238,13 +238,15 @@ def train(
     progress: bool = True,
     overrides: dict[str, Any] | None = None,
     num_envs: int = 1,
+    command: str | None = None,
 ) -> TrainResult:
     """Train ``algo`` on ``gymnasium.make(env_id, **env_kwargs)`` for ``steps`` env steps
     (stopping early after ``max_wall_s`` s of wall time) on one CPU thread, and write the
     model and its records into ``out_dir``. ``overrides`` replace entries of the
     hyperparameter table (nested tables key by key), e.g. a lower ``learning_starts``.
     ``num_envs`` > 1 steps that many arms of the native vector env together (kinematic
-    control and model features only; PPO's rollout is then ``n_steps * num_envs``)."""
+    control and model features only; PPO's rollout is then ``n_steps * num_envs``).
+    ``command``, the command line that ran it, goes into ``training.json``."""
     hp = _merged(hyperparameters(algo), overrides or {})
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
@@ -301,6 +303,7 @@ def train(
         "wall_s": round(wall_s, 2),
         "episodes": len(rows),
         "final_success_rate": final_success_rate,
+        "command": command,
         "hyperparameters": hp,
         "versions": _versions(),
         "machine": machine,

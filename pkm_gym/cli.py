@@ -257,6 +257,7 @@ def _report(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     import json
+    import shlex
 
     from pkm_gym.benchmarks.suites import ad_hoc_suite
     from pkm_gym.controllers.training import train
@@ -274,6 +275,7 @@ def _train(args: argparse.Namespace) -> int:
         max_wall_s=args.max_wall_s,
         progress=not args.quiet,
         num_envs=args.num_envs,
+        command="pkm-gym " + shlex.join(sys.argv[1:]),
     )
     print(json.dumps({k: str(v) for k, v in vars(result).items()}, indent=2))
     return 0
