@@ -90,6 +90,7 @@ def plot_noise(records: list[dict[str, Any]], rows: list[dict[str, Any]], path: 
     _sweep_axis(axis, _sweep(records, _rows(rows, "noise "), "pixel_noise"), "o-")
     axis.set_xlabel("pixel noise sigma (px); success: RMS error <= 1 + 2 sigma px")
     axis.set_ylabel("success (%)")
+    axis.set_ylim(50, 101)
     axis.set_title("6-joint PUMA 560, fixed camera, model features, 100 tasks", fontsize=9)
     _finish(figure, axis, path)
 
@@ -109,6 +110,7 @@ def plot_calibration(records: list[dict[str, Any]], rows: list[dict[str, Any]], 
     axis.set_xticks([0, 1, 2, 5, 10, 20], ["0", "1", "2", "5", "10", "20"])
     axis.set_xlabel("calibration error: camera position mm, orientation deg, focal length %")
     axis.set_ylabel("success (%)")
+    axis.set_ylim(50, 101)
     axis.set_title("6-joint PUMA 560, fixed camera, 100 tasks per level", fontsize=9)
     _finish(figure, axis, path)
 
@@ -136,9 +138,8 @@ def plot_random_cameras(rows: list[dict[str, Any]], path: Path) -> None:
         ("random cameras, image", _suite(rows, "random camera image")),
     ]
     _bars(axis, [(label, chosen) for label, chosen in groups if chosen])
-    axis.legend(fontsize=7, ncol=2, loc="upper center")
     axis.set_title("6-joint PUMA 560, 100 tasks (random: one camera pose per task)", fontsize=9)
-    _finish(figure, axis, path)
+    _finish(figure, axis, path, ncol=4, loc="upper center")
 
 
 def plot_image_vs_model(rows: list[dict[str, Any]], path: Path) -> None:
@@ -228,9 +229,9 @@ def tables_markdown(records: list[dict[str, Any]], rows: list[dict[str, Any]]) -
     return "\n".join(parts)
 
 
-def _finish(figure: plt.Figure, axis: plt.Axes, path: Path) -> None:
+def _finish(figure: plt.Figure, axis: plt.Axes, path: Path, **legend: Any) -> None:
     axis.grid(alpha=0.3)
-    axis.legend(fontsize=7)
+    axis.legend(fontsize=7, **legend)
     figure.tight_layout()
     save_figure(figure, path)
 
