@@ -8,6 +8,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from pkm_gym.benchmarks.vision_figures import FIGURES, write_vision_report
 
 import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import controllers
@@ -108,3 +109,41 @@ def test_calibrated_needs_privileged_info() -> None:
     obs, info = env.reset(seed=0)
     with pytest.raises(ValueError, match="privileged_info"):
         controllers.make("ibvs-calibrated", env).reset(obs, info)
+
+
+def _record(suite: str, controller: str, seed: int, success: bool, error_m: float) -> dict:
+    return {
+        "suite": suite,
+        "controller": controller,
+        "seed": seed,
+        "env": PUMA,
+        "env_kwargs": {"camera_error_m": error_m},
+        "success": success,
+        "iterations": 10,
+        "final_px": 0.5 if success else 9.0,
+        "joint_path_rad": 1.0,
+        "failure": None if success else "timeout",
+        "wall_ms_per_step": 1.0,
+        "errors_px": [9.0, 0.5],
+        "phases": ["servo"],
+        "jacobian_cosines": None,
+        "events": [],
+    }
+
+
+def test_calibration_table_reads_each_level_from_the_records(tmp_path) -> None:
+    records = [
+        _record(f"calibration {level} mm/deg/%", name, seed, ok, level / 1000)
+        for level, name, outcomes in (
+            (0, "pkm", (True, True)),
+            (5, "pkm", (True, False)),
+            (0, "ibvs-calibrated", (True, True)),
+            (5, "ibvs-calibrated", (False, False)),
+        )
+        for seed, ok in enumerate(outcomes)
+    ]
+    write_vision_report(records, tmp_path)
+    table = (tmp_path / "tables.md").read_text()
+    assert "| pkm | 100 | 50 |" in table
+    assert "| ibvs-calibrated | 100 | 0 |" in table
+    assert (tmp_path / FIGURES[1]).stat().st_size > 0
