@@ -43,8 +43,10 @@ class PKMEnv(gym.Env, EzPickle):
     ``achieved_goal`` = normalised features; ``desired_goal`` = normalised goal
     features. Reward: minus the normalised RMS feature error (``reward="dense"``) or
     -1 until success (``"sparse"``). ``info`` carries pixel features and goal,
-    ``rms_px``, ``is_success``, ``failure`` and, named as privileged (analysis and
-    oracle baselines only), the exact feature Jacobian (px/rad), q and pose error.
+    ``hidden`` (points not detected this frame, holding their last value), ``rms_px``,
+    ``is_success``, ``failure`` and, named as privileged (analysis and the baselines
+    that need them only), the exact feature Jacobian (px/rad), q, pose error and, at
+    reset, the camera's nominal calibration (``envs.task_camera``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1 / STEP_SECONDS))}
