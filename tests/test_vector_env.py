@@ -115,7 +115,14 @@ def test_partial_reset_touches_only_the_masked_arms() -> None:
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"features": "image"}, {"control": "position"}, {"camera_jitter_m": 0.01}],
+    [
+        {"features": "image"},
+        {"control": "position"},
+        {"camera_jitter_m": 0.01},
+        {"random_camera": True},
+        {"camera_error_m": 0.005},
+        {"focal_error_pct": 5.0},
+    ],
 )
 def test_options_it_cannot_batch_say_what_to_use(kwargs) -> None:
     with pytest.raises(ValueError, match="vectorization_mode"):

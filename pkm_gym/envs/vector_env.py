@@ -42,6 +42,10 @@ UNBATCHED = {
     "image_obs": False,
     "camera_jitter_m": 0.0,
     "camera_jitter_rad": 0.0,
+    "random_camera": False,
+    "camera_error_m": 0.0,
+    "camera_error_deg": 0.0,
+    "focal_error_pct": 0.0,
     "privileged_info": False,
 }
 
