@@ -5,6 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from pkm_gym.envs.camera_pose import turned
+
 
 def jitter_camera(
     model: mujoco.MjModel,
@@ -24,9 +26,5 @@ def jitter_camera(
         return
     model.cam_pos[cam_id] = pos + rng.normal(0, sigma_m, 3)
     axis_angle = rng.normal(0, sigma_rad, 3)
-    turn = np.zeros(4)
     angle = float(np.linalg.norm(axis_angle))
-    mujoco.mju_axisAngle2Quat(turn, axis_angle / max(angle, 1e-12), angle)
-    out = np.zeros(4)
-    mujoco.mju_mulQuat(out, turn, quat)
-    model.cam_quat[cam_id] = out
+    model.cam_quat[cam_id] = turned(quat, axis_angle / max(angle, 1e-12), angle)
