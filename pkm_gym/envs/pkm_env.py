@@ -89,7 +89,6 @@ class PKMEnv(gym.Env, EzPickle):
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)  # camera poses valid before any reset
         self.reward_fn = FeatureReward(opts.reward, self.image_size, self.n_points, opts.success_px)
-        self._inverse_scale = 1.0 / self.reward_fn.scale
         self._q_gain, self._q_offset = joint_normaliser(
             self.q_low[self.active], self.q_high[self.active]
         )
@@ -174,10 +173,6 @@ class PKMEnv(gym.Env, EzPickle):
         return self.sensor.jacobian(q, self.data)[:, self.active]
 
     # ----- Gymnasium API ------------------------------------------------------------------
-    def _normalise(self, pixels: np.ndarray) -> np.ndarray:
-        """Pixels (2k,) to [-1, 1] by the image size."""
-        return np.minimum(np.maximum(pixels * self._inverse_scale - 1.0, -1.0), 1.0)
-
     def _observation(self) -> dict[str, np.ndarray]:
         q_norm = self.data.qpos[: self.n_joints] * self._q_gain - self._q_offset
         if self.options.control == "position":  # the dynamics may overshoot a limit
@@ -206,10 +201,10 @@ class PKMEnv(gym.Env, EzPickle):
         self.features_px = features
         if visible is self._all_visible:  # every point inside: normalised within [-1, 1]
             self._visible = self._ones
-            self._achieved = features * self._inverse_scale - 1.0
+            self._achieved = features * self.reward_fn.inverse_scale - 1.0
         else:
             self._visible = visible.astype(float)
-            self._achieved = self._normalise(features)
+            self._achieved = self.reward_fn.normalise(features)
 
     def _info(self, failure: str | None, clipped: bool, rms_px: float) -> dict[str, Any]:
         """``rms_px``: the RMS point error of the observation's normalised features, the
@@ -266,7 +261,7 @@ class PKMEnv(gym.Env, EzPickle):
         if failure is not None:
             raise ValueError(f"goal features unusable: {failure}")
         self.goal_px = goal_px
-        self._desired32 = self._normalise(goal_px).astype(np.float32)
+        self._desired32 = self.reward_fn.normalise(goal_px).astype(np.float32)
         self._set_q(self.data, q_init)
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = q_init

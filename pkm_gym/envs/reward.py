@@ -22,7 +22,12 @@ class FeatureReward:
         self.n_points = n_points
         self.success_px = success_px
         self.scale = np.tile([width / 2.0, height / 2.0], n_points)  # px per normalised unit
+        self.inverse_scale = 1.0 / self.scale
         self._per_px = 1.0 / (np.hypot(width, height) / 2.0)
+
+    def normalise(self, pixels: np.ndarray) -> np.ndarray:
+        """Pixel features (..., 2k) mapped to [-1, 1] by the image size (clipped)."""
+        return np.minimum(np.maximum(pixels * self.inverse_scale - 1.0, -1.0), 1.0)
 
     def rms_px(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
         """RMS over the points of the pixel distance between normalised feature sets."""

@@ -94,7 +94,6 @@ class PKMVectorEnv(VectorEnv):
         mujoco.mj_camlight(self.model, self._data)
         self.sensor.fix_camera(self._data)
         self.reward_fn = FeatureReward(opts.reward, opts.image_size, n_points, opts.success_px)
-        self._inverse_scale = 1.0 / self.reward_fn.scale
         self._active = list(self.task.active)
         q_low, q_high = np.array(self.task.q_low), np.array(self.task.q_high)
         self._q_gain, self._q_offset = joint_normaliser(q_low[self._active], q_high[self._active])
@@ -107,6 +106,7 @@ class PKMVectorEnv(VectorEnv):
         size = (num_envs, len(self.task.held_q))
         self.q, self.q_goal, self.q_start = np.zeros(size), np.zeros(size), np.zeros(size)
         self.goal_px = np.zeros((num_envs, 2 * n_points))
+        self._desired = np.zeros((num_envs, 2 * n_points), dtype=np.float32)  # normalised
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._rng = np.random.default_rng()
@@ -132,6 +132,7 @@ class PKMVectorEnv(VectorEnv):
             raise ValueError(f"goal features unusable: {sorted(set(failure) - {None})}")
         self.q[arms], self.q_start[arms], self.q_goal[arms] = q_init, q_init, q_goal
         self.goal_px[arms] = goal_px
+        self._desired[arms] = self.reward_fn.normalise(goal_px).astype(np.float32)
         self.steps[arms] = 0
 
     def _given(self, name: str, options: dict[str, Any], arms: np.ndarray) -> np.ndarray:
@@ -162,13 +163,10 @@ class PKMVectorEnv(VectorEnv):
         codes = np.where(behind, 1, np.where(visible.all(axis=1), 0, 2))
         return pixels.reshape(len(q), -1), visible, FAILURES[codes]
 
-    def _normalise(self, pixels: np.ndarray) -> np.ndarray:
-        return np.minimum(np.maximum(pixels * self._inverse_scale - 1.0, -1.0), 1.0)
-
     def _observe(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         features, visible, failure = self._measure(self.q)
-        achieved = self._normalise(features).astype(np.float32)
-        desired = self._normalise(self.goal_px).astype(np.float32)
+        achieved = self.reward_fn.normalise(features).astype(np.float32)
+        desired = self._desired.copy()  # set with each task; a copy per observation
         q_norm = self.q[:, : self.n_joints] * self._q_gain - self._q_offset
         obs = {
             "observation": np.concatenate(
