@@ -44,6 +44,12 @@ def _start(folder: Path, *args: str) -> subprocess.Popen:
     return subprocess.Popen([*command, *args], stdout=log, stderr=log, start_new_session=True)
 
 
+def _new_run(folder: Path) -> subprocess.Popen:
+    """``pkm-gym bench`` of the test's tasks into the new ``folder``."""
+    task = ("--env", ENV, "--env-kwargs", KWARGS, "--seeds", SEEDS, "--controllers", CONTROLLERS)
+    return _start(folder, *task, "--out", str(folder))
+
+
 def _lines(folder: Path) -> int:
     try:
         return (folder / EPISODES).read_bytes().count(b"\n")
@@ -90,19 +96,7 @@ def _stop(process: subprocess.Popen, folder: Path, after: int, how: signal.Signa
 @pytest.mark.slow
 def test_interrupted_runs_resume_to_the_clean_records(tmp_path, clean) -> None:
     folder = tmp_path / "run"
-    first = _start(
-        folder,
-        "--env",
-        ENV,
-        "--env-kwargs",
-        KWARGS,
-        "--seeds",
-        SEEDS,
-        "--controllers",
-        CONTROLLERS,
-        "--out",
-        str(folder),
-    )
+    first = _new_run(folder)
     assert _stop(first, folder, 15, signal.SIGINT) == 130, _log(folder)
     assert f"resume with: pkm-gym bench --resume {folder}" in _log(folder)
     finished = read_records(folder / EPISODES)
@@ -130,19 +124,7 @@ def test_interrupted_runs_resume_to_the_clean_records(tmp_path, clean) -> None:
 @pytest.mark.slow
 def test_a_killed_worker_costs_nothing(tmp_path, clean) -> None:
     folder = tmp_path / "run"
-    run = _start(
-        folder,
-        "--env",
-        ENV,
-        "--env-kwargs",
-        KWARGS,
-        "--seeds",
-        SEEDS,
-        "--controllers",
-        CONTROLLERS,
-        "--out",
-        str(folder),
-    )
+    run = _new_run(folder)
     _await_lines(run, folder, 15)
     workers = [p for p in _workers(run) if "resource_tracker" not in " ".join(p.cmdline())]
     workers[0].kill()
