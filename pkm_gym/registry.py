@@ -87,24 +87,29 @@ def robot_view_ids() -> dict[str, tuple[str, str]]:
     }
 
 
+def _register_once(new_id: str, kwargs: dict[str, object]) -> str:
+    """Register ``new_id`` (the single and the vector env, made with ``kwargs``) with
+    Gymnasium unless it already is; returns the id."""
+    import gymnasium as gym
+
+    if new_id not in gym.registry:
+        gym.register(
+            id=new_id,
+            entry_point="pkm_gym.envs:PKMEnv",
+            vector_entry_point=VECTOR_ENTRY_POINT,
+            kwargs=kwargs,
+            max_episode_steps=MAX_EPISODE_STEPS,
+        )
+    return new_id
+
+
 def register_envs(robot: Robot) -> tuple[str, ...]:
     """Register ``robot``'s env id for every view with Gymnasium (those not yet
     registered); returns all its ids, in view order."""
-    import gymnasium as gym
-
-    ids = []
-    for view in VIEWS.values():
-        robot_env_id = env_id(robot, view)
-        if robot_env_id not in gym.registry:
-            gym.register(
-                id=robot_env_id,
-                entry_point="pkm_gym.envs:PKMEnv",
-                vector_entry_point=VECTOR_ENTRY_POINT,
-                kwargs={"robot": robot.name, "camera": view.name},
-                max_episode_steps=MAX_EPISODE_STEPS,
-            )
-        ids.append(robot_env_id)
-    return tuple(ids)
+    return tuple(
+        _register_once(env_id(robot, view), {"robot": robot.name, "camera": view.name})
+        for view in VIEWS.values()
+    )
 
 
 def register_robot(robot: Robot, style: ArmStyle) -> tuple[str, ...]:
@@ -147,29 +152,21 @@ REPORT_EXAMPLES: tuple[TaskVariant, ...] = (
 )
 
 
+def _variant_id(variant: TaskVariant) -> str:
+    return env_id(ROBOTS[variant.robot], variant.view, variant.title)
+
+
 def register_report_examples() -> tuple[str, ...]:
     """Register each of ``REPORT_EXAMPLES`` with Gymnasium; returns their ids."""
-    import gymnasium as gym
-
-    ids = []
-    for variant in REPORT_EXAMPLES:
-        variant_id = env_id(ROBOTS[variant.robot], variant.view, variant.title)
-        if variant_id not in gym.registry:
-            gym.register(
-                id=variant_id,
-                entry_point="pkm_gym.envs:PKMEnv",
-                vector_entry_point=VECTOR_ENTRY_POINT,
-                kwargs={
-                    "robot": variant.robot,
-                    "camera": variant.view.name,
-                    **dict(variant.kwargs),
-                },
-                max_episode_steps=MAX_EPISODE_STEPS,
-            )
-        ids.append(variant_id)
-    return tuple(ids)
+    return tuple(
+        _register_once(
+            _variant_id(variant),
+            {"robot": variant.robot, "camera": variant.view.name, **dict(variant.kwargs)},
+        )
+        for variant in REPORT_EXAMPLES
+    )
 
 
 def all_env_ids() -> tuple[str, ...]:
     """Every registered pkm-gym id: robot x view, then the report's examples."""
-    return (*robot_view_ids(), *(env_id(ROBOTS[v.robot], v.view, v.title) for v in REPORT_EXAMPLES))
+    return (*robot_view_ids(), *(_variant_id(variant) for variant in REPORT_EXAMPLES))
