@@ -141,6 +141,13 @@ def task_spec(
     return base
 
 
+def pose(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> None:
+    """Put ``data`` at joint angles ``q`` (rad): body, site and camera poses updated."""
+    data.qpos[: len(q)] = q
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_camlight(model, data)
+
+
 def unoccluded(
     model: mujoco.MjModel,
     data: mujoco.MjData,
@@ -204,9 +211,7 @@ def sample_viewed_configuration(
     low, high = bounds
     for _ in range(max_tries):
         q = rng.uniform(low, high)
-        data.qpos[: len(q)] = q
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_camlight(model, data)
+        pose(model, data, q)
         origin = data.cam_xpos[sensor.cam_id]
         if origin[2] < min_camera_height:
             continue
@@ -316,9 +321,7 @@ def given_configuration(
         )
     if np.any(q < np.array(spec.q_low) - 1e-12) or np.any(q > np.array(spec.q_high) + 1e-12):
         raise ValueError(f"{name} is outside the joint limits")
-    scratch.qpos[:] = q
-    mujoco.mj_kinematics(sensor.model, scratch)
-    mujoco.mj_camlight(sensor.model, scratch)
+    pose(sensor.model, scratch, q)
     pixels, depths = sensor.project_reference(scratch)
     if not np.all(sensor.in_image(pixels, depths, 0.0)):
         raise ValueError(f"{name}: some features are behind the camera or outside the image")
@@ -375,9 +378,7 @@ def sample_viewable_batch(
         ok &= np.all(depths >= spec.min_depth, axis=1) & (heights >= spec.min_camera_height)
         if spec.line_of_sight:
             for index in np.flatnonzero(ok):
-                data.qpos[: candidates.shape[1]] = candidates[index]
-                mujoco.mj_kinematics(sensor.model, data)
-                mujoco.mj_camlight(sensor.model, data)
+                pose(sensor.model, data, candidates[index])
                 points = data.site_xpos[sensor.site_ids]
                 origin = data.cam_xpos[sensor.cam_id]
                 ok[index] = np.all(
