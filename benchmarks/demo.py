@@ -16,13 +16,16 @@ from pkm_gym.atomic_files import write_text_atomic
 DEMO_SUITE = Suite("pkm_gym/Puma560EyeToHand-v0", {"n_joints": 6, **LOCAL_TASKS}, (1,))
 
 
-def run_demo(out_dir: Path, seed: int = 1, gif: bool = False) -> dict[str, Any]:
+def run_demo(
+    out_dir: Path, seed: int = 1, gif: bool = False, fps: float | None = None
+) -> dict[str, Any]:
     """Write demo.mp4 (and demo.gif with ``gif``), demo_error.png,
-    demo_jacobian_tracking.png and demo_episode.json into ``out_dir``."""
+    demo_jacobian_tracking.png and demo_episode.json into ``out_dir``; the videos at
+    ``fps`` frames per second (None: the env's)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    record = record_video(DEMO_SUITE, "pkm", seed, out_dir / "demo.mp4")
+    record = record_video(DEMO_SUITE, "pkm", seed, out_dir / "demo.mp4", fps)
     if gif:
-        record_video(DEMO_SUITE, "pkm", seed, out_dir / "demo.gif", fps=10)
+        record_video(DEMO_SUITE, "pkm", seed, out_dir / "demo.gif", fps or 10)
     record = {"env": DEMO_SUITE.env_id, "env_kwargs": DEMO_SUITE.env_kwargs, **record}
     plot_episode_error(record, out_dir / "demo_error.png")
     if "tangents" in record:

@@ -25,11 +25,48 @@ def _one_line(text: str) -> str:
     return " ".join(text.split())
 
 
+DESCRIPTION = (
+    "pkm-gym: environments, controllers and benchmarks of uncalibrated vision-based "
+    "control of robot arms. Each command has its own --help."
+)
+
+
+def _shown_default(value: object) -> str | None:
+    """``value`` as ``--help`` shows it after ``default:``, or None to show nothing (no
+    value, or a flag that is off)."""
+    if value is None or value is False or value == "" or value is argparse.SUPPRESS:
+        return None
+    if isinstance(value, tuple | list):
+        return " ".join(str(item) for item in value)
+    return str(value)
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """argparse's help with each option's default (where it has one and its help does not
+    already say it) and no reST markup."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = (action.help or "").replace("``", "")
+        shown = _shown_default(action.default)
+        if action.option_strings and shown is not None and "default" not in text:
+            text += f" (default: {shown.replace('%', '%%')})"
+        return text
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with each error as one line, ``pkm-gym bench: error: ...`` (status 2)."""
+    """argparse whose error is one line, ``pkm-gym bench: error: ...``, followed by the
+    usage of the command that failed to parse (status 2)."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {_one_line(message)}\n")
+        self.usage_error(_one_line(message))
+
+    def usage_error(self, message: str) -> NoReturn:
+        """Exit with status 2: ``message`` as this command's error line, then its usage."""
+        self.exit(2, f"{self.prog}: error: {message}\n{self.format_usage()}")
 
 
 def _at_least_one(text: str) -> int:
@@ -131,7 +168,7 @@ DEFAULT_CONTROLLERS = "pkm,pkm[law=gradient],broyden,ibvs-exact,ibvs-goal"
 def _demo(args: argparse.Namespace) -> int:
     from pkm_gym.benchmarks.demo import describe, run_demo
 
-    record = run_demo(args.out, args.seed, args.gif)
+    record = run_demo(args.out, args.seed, args.gif, fps=args.fps)
     print(describe(record, args.out))
     return 0
 
@@ -360,14 +397,14 @@ def _add_trust_argument(parser: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pkm-gym`` and its subcommands."""
-    parser = _Parser(prog="pkm-gym", description=__doc__)
+    parser = _Parser(prog="pkm-gym", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"pkm-gym {pkm_gym.__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     render = commands.add_parser(
         "render-model",
         help="render an arm from one of its cameras, with the projected markers drawn",
     )
-    render.add_argument("--robot", choices=sorted(ROBOTS), default="puma560")
+    render.add_argument("--robot", choices=sorted(ROBOTS), default="puma560", help="the arm")
     render.add_argument(
         "--camera",
         choices=CAMERAS,
@@ -383,7 +420,12 @@ def build_parser() -> argparse.ArgumentParser:
         "eye_in_hand, a seeded configuration that sees every landmark)",
     )
     render.add_argument(
-        "--size", type=int, nargs=2, default=(640, 480), metavar=("WIDTH", "HEIGHT")
+        "--size",
+        type=int,
+        nargs=2,
+        default=(640, 480),
+        metavar=("WIDTH", "HEIGHT"),
+        help="image size in pixels",
     )
     render.add_argument(
         "--seed", type=int, default=0, help="seed of the eye_in_hand configuration search"
@@ -399,6 +441,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--seed", type=int, default=1, help="task seed")
     demo.add_argument("--gif", action="store_true", help="also write demo.gif")
+    demo.add_argument(
+        "--fps",
+        type=_positive,
+        default=None,
+        help="frames per second of the video (default: the env's, 20); the first and last "
+        "frames are held so that it lasts at least 4 s",
+    )
     demo.set_defaults(handler=_demo)
 
     bench = commands.add_parser(
@@ -409,7 +458,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--resume DIR). Defaults for --workers, --out, --backend and --address come from "
         "the [bench] table of pkm-gym.toml in the working directory, or of --config FILE.",
     )
-    bench.add_argument("--suite", help="a shipped suite (smoke, default) or a FILE.toml of suites")
+    bench.add_argument(
+        "--suite", help="a shipped suite (smoke, default, vision) or a FILE.toml of suites"
+    )
     _add_env_arguments(bench, seeds=True)
     bench.add_argument(
         "--controllers",
@@ -463,14 +514,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--algo",
         choices=("sac", "ppo", "dagger", "bc"),
         required=True,
-        help="dagger, bc: imitation of the pkm controller (controllers.imitation)",
+        help="sac, ppo: stable-baselines3 reinforcement learning; dagger, bc: imitation "
+        "of the pkm controller (DAgger, or behaviour cloning)",
     )
     _add_env_arguments(train, seeds=False)
     train.add_argument("--steps", type=int, required=True, help="env steps to train for")
     train.add_argument("--out", type=_output_folder, required=True, help="output folder")
-    train.add_argument("--seed", type=int, default=0)
     train.add_argument(
-        "--max-wall-s", type=_non_negative, default=None, help="stop after this long"
+        "--seed", type=int, default=0, help="seed of the policy's initialisation and the tasks"
+    )
+    train.add_argument(
+        "--max-wall-s",
+        type=_non_negative,
+        default=None,
+        help="stop after this many seconds (default: no limit)",
     )
     train.add_argument(
         "--num-envs",
@@ -486,7 +543,13 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--controller", default="pkm", help="controller spec (see bench)")
     video.add_argument("--seed", type=int, default=0, help="task seed")
     video.add_argument("--out", type=_output_file, required=True, help="FILE.mp4 or FILE.gif")
-    video.add_argument("--fps", type=_positive, default=None, help="default: the env's")
+    video.add_argument(
+        "--fps",
+        type=_positive,
+        default=None,
+        help="frames per second (default: the env's, 20); the first and last frames are "
+        "held so that the video lasts at least 4 s",
+    )
     _add_trust_argument(video)
     video.set_defaults(handler=_video)
 
@@ -509,6 +572,14 @@ def build_parser() -> argparse.ArgumentParser:
     for command in commands.choices.values():
         command.add_argument("--debug", action="store_true", help="show an error's traceback")
     return parser
+
+
+def _subparsers(parser: argparse.ArgumentParser) -> dict[str, _Parser]:
+    """The subcommands' parsers by name."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return dict(action.choices)
+    return {}
 
 
 def _check_env(args: argparse.Namespace) -> None:
@@ -569,8 +640,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, unknown = parser.parse_known_args(argv)
     if unknown:  # argparse would name pkm-gym, not the subcommand, for these
-        given = " ".join(unknown)
-        parser.exit(2, f"{parser.prog} {args.command}: error: unrecognized arguments: {given}\n")
+        command = _subparsers(parser)[args.command]
+        command.usage_error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         _check_env(args)
         return args.handler(args)

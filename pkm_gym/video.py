@@ -18,6 +18,7 @@ import numpy as np
 from pkm_gym.atomic_files import atomic_path
 
 SUFFIXES = (".mp4", ".gif")
+MIN_SECONDS = 4.0  # the shortest episode video: first and last frames are held to reach it, s
 TEXT_SCALE = 0.5  # OpenCV font scale: about 11 px tall glyphs
 TEXT_LINE_PX = 18  # baseline-to-baseline distance of annotation lines, px
 TEXT_MARGIN_PX = 6  # gap between the frame's corner and the text box, px

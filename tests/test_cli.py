@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
@@ -96,3 +97,55 @@ def test_figures_command_writes_the_checked_figures(tmp_path, capsys) -> None:
     assert pictures and all(name in markdown for name in pictures)
     printed = capsys.readouterr().out
     assert "checks hold" in printed and printed.count("Figure") >= 8
+
+
+def _help(*command: str) -> str:
+    from pkm_gym.cli import build_parser
+
+    parser = build_parser()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return (action.choices[command[0]] if command else parser).format_help()
+    raise AssertionError("no subcommands")
+
+
+def test_help_shows_defaults_and_no_markup() -> None:
+    from pkm_gym.cli import build_parser
+
+    names = [
+        name
+        for action in build_parser()._actions
+        if isinstance(action, argparse._SubParsersAction)
+        for name in action.choices
+    ]
+    texts = {name: _help(name) for name in names}
+    texts["pkm-gym"] = _help()
+    for name, text in texts.items():
+        assert "``" not in text, name
+        assert "default: None" not in text and "default: False" not in text, name
+    flat = {name: " ".join(text.split()) for name, text in texts.items()}
+    assert "(default: pkm-gym-demo)" in flat["demo"]
+    assert "(default: 1)" in flat["demo"]
+    assert "(default: puma560)" in flat["render-model"]
+    assert "(default: 640 480)" in flat["render-model"]
+    assert "(default: perf.json)" in flat["perf"]
+    assert "(default: 0)" in flat["train"]
+
+
+def test_every_option_has_help() -> None:
+    from pkm_gym.cli import build_parser
+
+    for action in build_parser()._actions:
+        if not isinstance(action, argparse._SubParsersAction):
+            continue
+        for name, command in action.choices.items():
+            for option in command._actions:
+                assert option.help, (name, option.option_strings)
+
+
+def test_video_help_says_the_shortest_video() -> None:
+    from pkm_gym.video import MIN_SECONDS
+
+    for command in ("demo", "video"):
+        text = " ".join(_help(command).split())
+        assert f"lasts at least {MIN_SECONDS:g} s" in text, command

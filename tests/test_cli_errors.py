@@ -1,6 +1,7 @@
 """Every bad input to ``pkm-gym`` gets one line on stderr naming what is wrong, status 2
 for bad arguments or values and 1 for a run that fails, and never a traceback (unless
-``--debug``)."""
+``--debug``). A command line argparse cannot parse also gets the usage of the command
+it was for, after the error line."""
 
 from __future__ import annotations
 
@@ -126,10 +127,12 @@ def test_bad_input_is_one_line_with_its_status(tmp_path, capsys, arguments, stat
     err = capsys.readouterr().err
     lines = err.strip().splitlines()
     assert exit_info.value.code == status, err
-    assert len(lines) == 1, err
     assert "Traceback" not in err
     command = f"pkm-gym {arguments[0]}" if arguments and arguments[0] != "nope" else "pkm-gym"
     assert lines[0].startswith(f"{command}: error: "), lines[0]
+    usage = lines[1:]  # argparse's errors: the usage of the command that failed to parse
+    assert not usage or usage[0].startswith(f"usage: {command} ["), err
+    assert all(not line.startswith("usage:") for line in usage[1:]), err
     for word in words:
         assert word in lines[0], (word, lines[0])
 
@@ -159,3 +162,32 @@ def test_console_errors_are_one_line_without_traceback(tmp_path) -> None:
     debug = _run(*_argv(BENCH + ["--controllers", "pkm[gain=NaN]", "--debug"], tmp_path))
     assert debug.returncode == 1
     assert "Traceback" in debug.stderr and "gain=nan" in debug.stderr
+
+
+@pytest.mark.parametrize(
+    ("arguments", "command"),
+    [
+        (["train"], "pkm-gym train"),
+        (["bench", "--bogus"], "pkm-gym bench"),
+        (["bench", "--workers", "0"], "pkm-gym bench"),
+        (["render-model", "--robot", "ur5", "--out", "r.png"], "pkm-gym render-model"),
+        ([], "pkm-gym"),
+    ],
+)
+def test_a_malformed_command_line_shows_its_commands_usage(capsys, arguments, command) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(arguments)
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert exit_info.value.code == 2
+    assert lines[0].startswith(f"{command}: error: "), err
+    assert lines[1].startswith(f"usage: {command} ["), err
+    if command != "pkm-gym":  # not the top-level usage, which lists the commands
+        assert "{render-model," not in err, err
+
+
+def test_value_errors_found_by_a_run_stay_one_line(tmp_path, capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(_argv(BENCH + ["--env", "pkm_gym/Nope-v0"], tmp_path))
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "pkm_gym/Nope-v0" in lines[0], lines
