@@ -139,14 +139,14 @@ REPORT_EXAMPLES: tuple[TaskVariant, ...] = (
         "TwoDof",
         "puma560",
         EYE_TO_HAND,
-        (("n_joints", 2), ("n_markers", 1)),
+        (("n_joints", 2), ("n_markers", 1), ("start_within_rad", None)),
         "the report's 2-DOF arm (Table 2.1) seen by the fixed camera, the hand origin the point",
     ),
     TaskVariant(
         "FarLandmark",
         "puma560",
         EYE_IN_HAND,
-        (("n_joints", 2), ("n_markers", 1), ("landmarks", "far")),
+        (("n_joints", 2), ("n_markers", 1), ("landmarks", "far"), ("start_within_rad", None)),
         "the report's far landmark (section 2.2.3) seen from the wrist of the 2-DOF arm",
     ),
 )

@@ -11,7 +11,7 @@ from __future__ import annotations
 import warnings
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, ConfigDict, Field, ValidationError
+from pydantic import AfterValidator, BeforeValidator, ConfigDict, Field, ValidationError
 from pydantic.dataclasses import dataclass
 
 # Old name -> new name. ``camera_jitter`` was one number meaning m for the position and
@@ -32,6 +32,21 @@ def _one_of(*allowed: int):
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
+# The benchmark's local tasks: the start within 1 rad per joint of the goal. With starts
+# drawn over the whole joint ranges even the exact-Jacobian oracle solves under half of
+# the 6-joint tasks; the report's 2-DOF example ids keep the whole ranges (registry.py).
+START_WITHIN_RAD = 1.0
+
+
+def _whole_ranges(value: Any) -> Any:
+    """``start_within_rad=inf`` (how a TOML suite says it; TOML has no null) as None:
+    starts anywhere in the joint ranges."""
+    if isinstance(value, float) and value == float("inf"):
+        return None
+    return value
+
+
+StartWithin = Annotated[Positive | None, BeforeValidator(_whole_ranges)]
 
 
 @dataclass(frozen=True, config=ConfigDict(strict=True, allow_inf_nan=False))
@@ -68,7 +83,9 @@ class EnvOptions:
     error_obs: bool = False
     terminate_on_success: bool = True
     margin_px: NonNegative = 30.0
-    start_within_rad: Positive | None = None  # per-joint half-width of the start box
+    # Per-joint half-width of the start box around the goal, rad; None (or inf): the
+    # whole joint ranges.
+    start_within_rad: StartWithin = START_WITHIN_RAD
     image_obs: bool = False
     render_mode: Literal["rgb_array"] | None = None
     render_camera: Literal["task", "scene"] = "task"
