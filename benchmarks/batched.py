@@ -3,7 +3,8 @@
 arm's episode gives the record the per-episode path gives (``episode.Episode``): the
 same outcomes and iterations, continuous figures equal to float32 rounding (a network
 rounds differently on a batch than on one observation), and the wall time per step is
-the batch's time shared among the arms."""
+the batch's time shared among the arms. These records carry no step log (``steps``):
+replaying one through the single policy would not give its actions bit for bit."""
 
 from __future__ import annotations
 
@@ -95,6 +96,10 @@ class _Arm:
             "joint_path_rad": self.path_length,
             "failure": self.failure or (None if self.success else "timeout"),
             "wall_ms_per_step": 1000.0 * self.seconds / max(self.iterations, 1),
+            "act_ms_per_step": None,  # the batch's policy and env steps are timed together
+            "env_ms_per_step": None,
+            "privileged_ms_per_step": None,
+            "steps": None,  # no step log: a batch rounds unlike the single policy replayed
             "errors_px": self.errors,
             "phases": self.phases,
             "jacobian_cosines": None,

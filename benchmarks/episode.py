@@ -11,6 +11,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from pkm_gym.benchmarks.step_log import StepLog
 from pkm_gym.controllers.registry import SB3_PREFIX
 from pkm_gym.controllers.shipped_models import NAME
 
@@ -95,33 +96,48 @@ class Episode:
         controller: controllers.Controller,
         seed: int,
         keep_tangents: bool = False,
+        log_steps: bool = True,
     ) -> None:
         self.env, self.controller, self.seed = env, controller, seed
         self.keep_tangents = keep_tangents
+        self.log = StepLog(controller.spec) if log_steps else None
         self.errors: list[float] = []
         self.cosines: list[float | None] = []
         self.phases: list[str] = []
         self.tangents: dict[str, list] = {"estimated": [], "exact": []}
-        self.path_length, self.seconds, self.iterations = 0.0, 0.0, 0
+        self.path_length, self.iterations = 0.0, 0
+        self.act_seconds = self.env_seconds = self.privileged_seconds = 0.0
         self.info: dict[str, Any] = {}
 
     def steps(self) -> Iterator[dict[str, Any]]:
         env, controller = self.env, self.controller
         obs, info = env.reset(seed=self.seed)
-        controller.reset(obs, info)
+        measurement = controller.measure(obs, info)
+        controller.reset(measurement)
         self.info = info
         self.errors.append(float(info["rms_px"]))
         yield info
         terminated = truncated = False
+        base = env.unwrapped
         while not (terminated or truncated):
+            if self.log is not None:
+                self.log.measured(measurement)
             start = time.perf_counter()
-            action = controller.act(obs, info)
+            action = controller.act(measurement)
+            acted = time.perf_counter()
+            if self.log is not None:
+                self.log.acted(action)
             self.phases.append(controller.phase)
             estimate = controller.jacobian_estimate
             exact = info.get("privileged_jacobian")
             q_before = info.get("privileged_q")
+            privileged_before = getattr(base, "privileged_seconds", 0.0)
+            stepped = time.perf_counter()
             obs, _, terminated, truncated, info = env.step(action)
-            self.seconds += time.perf_counter() - start
+            measurement = controller.measure(obs, info)
+            self.env_seconds += time.perf_counter() - stepped
+            self.act_seconds += acted - start
+            self.privileged_seconds += getattr(base, "privileged_seconds", 0.0) - privileged_before
             self.iterations += 1
             self.info = info
             self.errors.append(float(info["rms_px"]))
@@ -134,24 +150,32 @@ class Episode:
                     self.tangents["estimated"].append((estimate @ direction).tolist())
                     self.tangents["exact"].append((exact @ direction).tolist())
             yield info
+        if self.log is not None:
+            self.log.measured(measurement)
 
     def record(self) -> dict[str, Any]:
         """Success, iterations (env steps, exploration included), final RMS pixel error,
         joint path length (rad, sum of |dq|_2), failure reason (the env's, or "timeout"
-        when truncated), mean wall time per step (ms, the controller's act plus
-        env.step), per-step RMS error (px, from the start), the controller's phase at
+        when truncated), mean wall time per step (ms): the controller's ``act``, the env's
+        step with its decoding into a measurement, the part of that step spent on the
+        privileged analysis (the exact Jacobian and pose error the harness asks for), and
+        act plus step; per-step RMS error (px, from the start), the controller's phase at
         each step, and, where the controller
         estimates a Jacobian, the per-step cosine between its estimate and the exact one
         along the step direction; with ``keep_tangents`` also the estimated and exact
         directional derivatives J u (px/rad) for the report's Figure 3.4."""
         info = self.info
+        per_step = 1000.0 / max(self.iterations, 1)
         record: dict[str, Any] = {
             "success": bool(info["is_success"]),
             "iterations": self.iterations,
             "final_px": float(info["rms_px"]),
             "joint_path_rad": self.path_length,
             "failure": info["failure"] or (None if info["is_success"] else "timeout"),
-            "wall_ms_per_step": 1000.0 * self.seconds / max(self.iterations, 1),
+            "wall_ms_per_step": per_step * (self.act_seconds + self.env_seconds),
+            "act_ms_per_step": per_step * self.act_seconds,
+            "env_ms_per_step": per_step * self.env_seconds,
+            "privileged_ms_per_step": per_step * self.privileged_seconds,
             "errors_px": self.errors,
             "phases": self.phases,
             "jacobian_cosines": (
@@ -161,6 +185,8 @@ class Episode:
         }
         if self.keep_tangents and self.tangents["estimated"]:
             record["tangents"] = self.tangents
+        if self.log is not None:
+            record["steps"] = self.log.to_record()
         return record
 
 

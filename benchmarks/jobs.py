@@ -42,10 +42,14 @@ def crash_record(suite: Suite, spec: str, seed: int) -> dict[str, Any]:
         "joint_path_rad": None,
         "failure": WORKER_CRASHED,
         "wall_ms_per_step": None,
+        "act_ms_per_step": None,
+        "env_ms_per_step": None,
+        "privileged_ms_per_step": None,
         "errors_px": [],
         "phases": [],
         "jacobian_cosines": None,
         "events": [],
+        "steps": None,
     }
 
 

@@ -17,7 +17,12 @@ from pkm_gym.atomic_files import write_text_atomic
 
 EPISODES = "episodes.jsonl"
 #: Fields that measure the machine, not the episode: they differ between runs.
-TIMING_FIELDS = ("wall_ms_per_step",)
+TIMING_FIELDS = (
+    "wall_ms_per_step",
+    "act_ms_per_step",
+    "env_ms_per_step",
+    "privileged_ms_per_step",
+)
 
 Key = tuple[str, str, int]
 

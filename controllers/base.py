@@ -1,5 +1,6 @@
-"""The controller interface: built for an env from what it exposes, then ``reset`` and
-``act`` once per env step. Features are pixels (x right, y down); joint angles rad."""
+"""The controller interface: built from a servo spec (or an env, which has one), then
+``reset`` and ``act`` once per step on a ``Measurement``. Features are pixels (x right, y
+down); joint angles rad."""
 
 from __future__ import annotations
 
@@ -12,12 +13,9 @@ import numpy as np
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.joint_limits import step_within_limits
 from pkm_gym.controllers.step_laws import gauss_newton_step
-from pkm_gym.controllers.visibility import visible_rows
 
-
-def feature_vector(info: dict[str, Any], key: str = "features_px") -> np.ndarray:
-    """The (2k,) pixel feature vector [x1, y1, x2, y2, ...] from an env's ``info``."""
-    return np.asarray(info[key], dtype=float).ravel()
+from pkm_gym.envs.observation_codec import measurement_from
+from pkm_gym.measurement import Measurement, ServoSpec
 
 
 def fit_to_step(dq: np.ndarray, max_step: float) -> np.ndarray:
@@ -30,12 +28,24 @@ def fit_to_step(dq: np.ndarray, max_step: float) -> np.ndarray:
     return dq if largest <= max_step else dq * (max_step / largest)
 
 
-class Controller(ABC):
-    """A controller for one pkm-gym env (any wrapper around ``PKMEnv``).
+def servo_spec_of(spec_or_env: ServoSpec | gym.Env) -> ServoSpec:
+    """``spec_or_env`` itself, or the ``servo_spec`` of a pkm-gym env (any wrapper)."""
+    if isinstance(spec_or_env, ServoSpec):
+        return spec_or_env
+    spec = getattr(getattr(spec_or_env, "unwrapped", None), "servo_spec", None)
+    if not isinstance(spec, ServoSpec):
+        name = type(getattr(spec_or_env, "unwrapped", spec_or_env)).__name__
+        raise ValueError(f"{name} is not a pkm-gym env (no servo_spec) nor a ServoSpec")
+    return spec
 
-    It reads only the action scale and joint ranges the env exposes, the pixel features in
-    ``info`` and the joint angles in the observation (encoders); the oracle baselines also
-    read the ``privileged_*`` entries and say so in their names.
+
+class Controller(ABC):
+    """A controller for one arm and camera, described by a ``ServoSpec``.
+
+    It acts on measurements: pixel features, goal and visibility, and the joint angles of
+    the encoders; the oracle baselines also read the measurement's ``privileged`` entries
+    and say so in their names. ``reset`` and ``act`` take a ``Measurement``, or an env's
+    ``(obs, info)``, which they decode (``envs.observation_codec``).
     """
 
     #: Name under which ``controllers.make`` builds it.
@@ -43,31 +53,27 @@ class Controller(ABC):
     #: True when the controller reads privileged (simulator-only) information.
     privileged: bool = False
 
-    def __init__(self, env: gym.Env) -> None:
-        base = env.unwrapped
-        for attribute in ("max_step", "active", "q_low", "q_high", "action_to_radians"):
-            if not hasattr(base, attribute):
-                raise ValueError(f"{type(base).__name__} is not a pkm-gym env (no {attribute})")
-        self.env = env
-        self.max_step = float(base.max_step)
-        self.n_joints = int(env.action_space.shape[0])
-        active = np.asarray(base.active)
-        self._q_low = np.asarray(base.q_low, dtype=float)[active]
-        self._q_high = np.asarray(base.q_high, dtype=float)[active]
+    def __init__(self, spec_or_env: ServoSpec | gym.Env) -> None:
+        self.spec = spec = servo_spec_of(spec_or_env)
+        self.env = None if isinstance(spec_or_env, ServoSpec) else spec_or_env
+        self.max_step = spec.max_step
+        self.n_joints = spec.n_joints
+        self._q_low, self._q_high = spec.q_low, spec.q_high
         self.events: list[tuple[int, str]] = []
         self.iteration = 0
 
-    # ----- what the env gives ---------------------------------------------------------
-    def joint_angles(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """Controlled joint angles (rad) decoded from the observation's encoder part."""
-        n_features = obs["achieved_goal"].shape[0]
-        q_norm = np.asarray(obs["observation"][n_features : n_features + self.n_joints], float)
-        return self._q_low + (q_norm + 1.0) * (self._q_high - self._q_low) / 2.0
-
-    def visible_rows(self, obs: dict[str, np.ndarray]) -> np.ndarray | None:
-        """Feature rows (2k,) measured in ``obs``, or None when all are (a hidden
-        feature's row holds its last value; ``controllers.visibility``)."""
-        return visible_rows(obs, self.n_joints)
+    def measure(
+        self, measurement_or_obs: Measurement | dict[str, np.ndarray], info: dict | None = None
+    ) -> Measurement:
+        """A measurement as it is, or the one in an env's ``obs`` and ``info``."""
+        if isinstance(measurement_or_obs, Measurement):
+            if info is not None:
+                raise TypeError("give a Measurement alone, or an env's obs and info")
+            measurement_or_obs.check(self.spec)
+            return measurement_or_obs
+        if info is None:
+            raise TypeError("give a Measurement, or an env's obs and its info")
+        return measurement_from(self.spec, measurement_or_obs, info)
 
     def to_action(self, dq: np.ndarray) -> np.ndarray:
         """Action in [-1, 1] (float32) for a joint displacement ``dq`` (rad), scaled down
@@ -91,28 +97,26 @@ class Controller(ABC):
     def exploring_move(
         self,
         exploration: Exploration,
-        info: dict[str, Any],
-        q: np.ndarray,
+        m: Measurement,
         damping: float,
         progress: bool,
-        rows: np.ndarray | None = None,
     ) -> np.ndarray | None:
-        """Record what the last exploratory move measured (the feature ``rows``; None:
-        all), then the next move (rad), or None once exploration is done. With
+        """Record what the last exploratory move measured (the visible feature rows of
+        ``m``), then the next move (rad), or None once exploration is done. With
         ``progress`` the move also carries the damped Gauss-Newton step on the joints
         measured so far (within the limits and the action bound, on the measured rows),
         so that exploring heads for the goal."""
-        exploration.observe(feature_vector(info), q, rows)
+        rows = m.visible_rows
+        exploration.observe(m.features_px, m.q, rows)
         if exploration.done:
             return None
         joints = exploration.explored()
         if not progress or len(joints) == 0:
             return exploration.next_move()
-        columns = np.zeros((len(feature_vector(info)), self.n_joints))
+        columns = np.zeros((m.features_px.size, self.n_joints))
         columns[:, joints] = exploration.partial_jacobian()
-        error = feature_vector(info, "goal_px") - feature_vector(info)
         law = partial(gauss_newton_step, damping=damping)
-        step = fit_to_step(self.limited_step(law, columns, error, q, rows), self.max_step)
+        step = fit_to_step(self.limited_step(law, columns, m.error_px, m.q, rows), self.max_step)
         return exploration.next_move(step)
 
     def log(self, event: str) -> None:
@@ -120,15 +124,20 @@ class Controller(ABC):
         self.events.append((self.iteration, event))
 
     # ----- the interface ----------------------------------------------------------------
-    def reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
-        """Start a new episode from the env's reset output."""
+    def reset(
+        self, measurement_or_obs: Measurement | dict[str, np.ndarray], info: dict | None = None
+    ) -> None:
+        """Start a new episode from its first measurement (or the env's reset output)."""
         self.events = []
         self.iteration = 0
-        self._reset(obs, info)
+        self._reset(self.measure(measurement_or_obs, info))
 
-    def act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
-        """The next action in [-1, 1]^n for the latest observation and info."""
-        action = self._act(obs, info)
+    def act(
+        self, measurement_or_obs: Measurement | dict[str, np.ndarray], info: dict | None = None
+    ) -> np.ndarray:
+        """The next action in [-1, 1]^n (float32; action 1 moves a joint ``max_step``
+        rad) for the latest measurement (or the env's latest observation and info)."""
+        action = self._act(self.measure(measurement_or_obs, info))
         self.iteration += 1
         return np.asarray(action, dtype=np.float32)
 
@@ -147,7 +156,7 @@ class Controller(ABC):
     jacobian_estimate: np.ndarray | None = None
 
     @abstractmethod
-    def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None: ...
+    def _reset(self, m: Measurement) -> None: ...
 
     @abstractmethod
-    def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray: ...
+    def _act(self, m: Measurement) -> np.ndarray: ...

@@ -5,14 +5,15 @@ then the rank-one secant update of J and a Gauss-Newton step."""
 from __future__ import annotations
 
 from functools import partial
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.controllers.base import Controller, feature_vector
+from pkm_gym.controllers.base import Controller
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.step_laws import gauss_newton_step
 from pkm_gym.controllers.visibility import HiddenFeatures, common_rows
+
+from pkm_gym.measurement import Measurement, ServoSpec
 
 
 def broyden_update(
@@ -43,7 +44,7 @@ class BroydenController(Controller):
 
     def __init__(
         self,
-        env: gym.Env,
+        spec_or_env: ServoSpec | gym.Env,
         gain: float = 1.0,
         damping: float = 10.0,
         rate: float = 1.0,
@@ -52,7 +53,7 @@ class BroydenController(Controller):
         explore_return: bool = False,
         explore_progress: bool = True,
     ) -> None:
-        super().__init__(env)
+        super().__init__(spec_or_env)
         if gain <= 0 or damping < 0 or not 0 < rate <= 1 or min_move < 0:
             raise ValueError("need gain > 0, damping >= 0, 0 < rate <= 1, min_move >= 0")
         self.gain, self.damping, self.rate = float(gain), float(damping), float(rate)
@@ -63,24 +64,21 @@ class BroydenController(Controller):
             self._q_high,
             self.max_step if explore_step is None else float(explore_step),
             explore_return,
-            image_size=tuple(env.unwrapped.image_size),
+            image_size=self.spec.image_size,
         )
 
-    def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
+    def _reset(self, m: Measurement) -> None:
         self.phase = "explore"
         self.jacobian_estimate = None
-        self.exploration.start(feature_vector(info), self.joint_angles(obs), self.visible_rows(obs))
+        self.exploration.start(m.features_px, m.q, m.visible_rows)
         self._previous: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None = None
-        self._unmeasured = np.zeros(len(feature_vector(info)), dtype=bool)
+        self._unmeasured = np.zeros(m.features_px.size, dtype=bool)
         self._hidden = HiddenFeatures()
 
-    def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
-        s, q = feature_vector(info), self.joint_angles(obs)
-        rows = self.visible_rows(obs)
+    def _act(self, m: Measurement) -> np.ndarray:
+        s, q, rows = m.features_px, m.q, m.visible_rows
         if self.phase == "explore":
-            move = self.exploring_move(
-                self.exploration, info, q, self.damping, self.explore_progress, rows
-            )
+            move = self.exploring_move(self.exploration, m, self.damping, self.explore_progress)
             if move is not None:
                 return self.to_action(move)
             self.jacobian_estimate = self.exploration.jacobian()
@@ -98,7 +96,7 @@ class BroydenController(Controller):
             return self.to_action(self.exploration.next_move())
         self._previous = (s, q, rows)
         estimate = self._hidden.features(s, q, rows, self.jacobian_estimate)
-        error = feature_vector(info, "goal_px") - estimate
+        error = m.goal_px - estimate
         law = partial(gauss_newton_step, gain=self.gain, damping=self.damping)
         known = ~self._unmeasured if self._unmeasured.any() else None
         return self.to_action(self.limited_step(law, self.jacobian_estimate, error, q, known))

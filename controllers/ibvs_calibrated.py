@@ -7,7 +7,6 @@ wrong as that calibration."""
 from __future__ import annotations
 
 import copy
-from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -15,6 +14,7 @@ import numpy as np
 from pkm_gym.controllers.ibvs import IBVSExactController
 
 from pkm_gym.envs.camera_pose import CameraPose
+from pkm_gym.measurement import Measurement
 from pkm_gym.sensor import Sensor
 
 
@@ -54,21 +54,25 @@ class CalibratedModel:
 
 class IBVSCalibratedController(IBVSExactController):
     """dq = gain J^+ (s_f - s), J the calibrated model's at the measured joint angles
-    (encoders); the nominal camera comes once per episode from
-    ``info["privileged_nominal_camera"]`` (the calibration a user would have measured)."""
+    (encoders); the nominal camera comes once per episode from the reset measurement's
+    ``privileged_nominal_camera`` (the calibration a user would have measured). It is
+    built from an env, whose MuJoCo model holds the arm and camera it models."""
 
     name = "ibvs-calibrated"
 
     def __init__(self, env: gym.Env, gain: float = 1.0, damping: float = 10.0) -> None:
+        if not isinstance(env, gym.Env):
+            raise ValueError(f"{self.name} models the env's arm and camera: build it from an env")
         super().__init__(env, gain, damping)
         self.calibrated = CalibratedModel(env)
 
-    def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
-        if "privileged_nominal_camera" not in info:
+    def _reset(self, m: Measurement) -> None:
+        self._hidden.start()
+        if "privileged_nominal_camera" not in m.privileged:
             raise ValueError(f"{self.name} needs the env's privileged_info=True")
-        self.calibrated.calibrate(info["privileged_nominal_camera"])
-        self.jacobian_estimate = self.calibrated.jacobian(self.joint_angles(obs))
+        self.calibrated.calibrate(m.privileged["privileged_nominal_camera"])
+        self.jacobian_estimate = self.calibrated.jacobian(m.q)
 
-    def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
-        self.jacobian_estimate = self.calibrated.jacobian(self.joint_angles(obs))
-        return self._servo_step(obs, info)
+    def _act(self, m: Measurement) -> np.ndarray:
+        self.jacobian_estimate = self.calibrated.jacobian(m.q)
+        return self._servo_step(m)

@@ -38,8 +38,10 @@ from stable_baselines3.common.vec_env import VecNormalize
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 
+from pkm_gym.envs.observation_codec import observation_from
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.spaces import ERROR_BOUND, error_observation
+from pkm_gym.measurement import Measurement
 
 #: SB3's model file in a folder that ``pkm-gym train --out`` wrote.
 ZIP_FILE = "model.zip"
@@ -228,7 +230,10 @@ class SB3Policy(Controller):
     """A trained stable-baselines3 policy: ``path`` names a shipped model or is a path
     (``shipped_models.resolve_model``). Observations are normalised with the saved
     VecNormalize statistics when the model has them (rewards are not used). ``trust``
-    allows SB3's pickle files, which can run code: only for a trusted source."""
+    allows SB3's pickle files, which can run code: only for a trusted source. It is
+    built from the env it runs on (its training record must name that env) and acts on
+    measurements as every controller does, through the observation that env would give
+    (``envs.observation_codec``)."""
 
     name = "sb3"
     phase = "policy"
@@ -236,6 +241,8 @@ class SB3Policy(Controller):
     def __init__(
         self, env: gym.Env, path: str, deterministic: bool = True, trust: bool = False
     ) -> None:
+        if not isinstance(env, gym.Env):
+            raise ValueError("a learned policy is built from the env it was trained for")
         super().__init__(env)
         self.path = resolve_model(path)
         self.policy, self.normalizer = open_model(self.path, env, trust)
@@ -243,11 +250,11 @@ class SB3Policy(Controller):
         derive = "error" in self.policy.observation_space.spaces
         self._error_scale = env.unwrapped.reward_fn.scale if derive else None
 
-    def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
+    def _reset(self, m: Measurement) -> None:
         pass  # the policy has no memory between steps
 
-    def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
-        return self.act_batch(obs)
+    def _act(self, m: Measurement) -> np.ndarray:
+        return self.act_batch(observation_from(self.spec, m))
 
     def act_batch(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """Actions in [-1, 1] for one observation, or (N, n) for a batch of N (the

@@ -5,14 +5,15 @@ singularity, and raise the gain to leave a local minimum."""
 from __future__ import annotations
 
 from functools import partial
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.controllers.base import Controller, feature_vector, fit_to_step
+from pkm_gym.controllers.base import Controller, fit_to_step
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
 from pkm_gym.controllers.step_laws import gauss_newton_step, gradient_step, split_step
+
+from pkm_gym.measurement import Measurement, ServoSpec
 
 LAWS = ("gauss-newton", "gradient")
 KALMAN_FILTERS = {"decoupled": DecoupledFeatureJacobianFilter, "filterpy": FeatureJacobianFilter}
@@ -79,7 +80,7 @@ class PKMController(Controller):
 
     def __init__(
         self,
-        env: gym.Env,
+        spec_or_env: ServoSpec | gym.Env,
         law: str = "gauss-newton",
         gain: float = 1.0,
         damping: float = 10.0,
@@ -98,7 +99,7 @@ class PKMController(Controller):
         kalman: str = "decoupled",
         explore_progress: bool = True,
     ) -> None:
-        super().__init__(env)
+        super().__init__(spec_or_env)
         if law not in LAWS:
             raise ValueError(f"law must be one of {LAWS}, got {law!r}")
         if split not in (True, False, "auto"):
@@ -124,9 +125,9 @@ class PKMController(Controller):
             self._q_high,
             self.max_step if explore_step is None else float(explore_step),
             explore_return,
-            image_size=tuple(env.unwrapped.image_size) if keep_in_view else None,
+            image_size=self.spec.image_size if keep_in_view else None,
         )
-        n_features = int(env.observation_space["achieved_goal"].shape[0])
+        n_features = self.spec.n_features
         self._square = n_features == self.n_joints
         if kalman not in KALMAN_FILTERS:
             raise ValueError(f"kalman must be one of {tuple(KALMAN_FILTERS)}, got {kalman!r}")
@@ -148,7 +149,7 @@ class PKMController(Controller):
         return self.exploration.next_move()
 
     # ----- interface ----------------------------------------------------------------------
-    def _reset(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
+    def _reset(self, m: Measurement) -> None:
         self.jacobian_estimate = None
         self._previous_q: np.ndarray | None = None
         self._costs: list[float] = []
@@ -156,17 +157,14 @@ class PKMController(Controller):
         self._boost_left = 0
         self.gain = self.nominal_gain
         self.phase = "explore"
-        self._unmeasured = np.zeros(len(feature_vector(info)), dtype=bool)
-        self.exploration.start(feature_vector(info), self.joint_angles(obs), self.visible_rows(obs))
+        self._unmeasured = np.zeros(m.features_px.size, dtype=bool)
+        self.exploration.start(m.features_px, m.q, m.visible_rows)
 
-    def _act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
-        s, q = feature_vector(info), self.joint_angles(obs)
-        rows = self.visible_rows(obs)
+    def _act(self, m: Measurement) -> np.ndarray:
+        s, q, rows = m.features_px, m.q, m.visible_rows
         previous = None
         if self.phase == "explore":
-            move = self.exploring_move(
-                self.exploration, info, q, self.damping, self.explore_progress, rows
-            )
+            move = self.exploring_move(self.exploration, m, self.damping, self.explore_progress)
             if move is not None:
                 return self.to_action(move)
             self.filter.start(s, self.exploration.jacobian(), self.jacobian_variance)
@@ -178,7 +176,7 @@ class PKMController(Controller):
         self.jacobian_estimate = self.filter.jacobian
         self._previous_q = q
 
-        goal = feature_vector(info, "goal_px")
+        goal = m.goal_px
         error = goal - s
         if rows is not None:  # hidden rows: the filter's prediction
             error = np.where(rows, error, goal - self.filter.features)

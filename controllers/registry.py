@@ -16,6 +16,8 @@ from pkm_gym.controllers.ibvs import IBVSExactController, IBVSGoalController
 from pkm_gym.controllers.ibvs_calibrated import IBVSCalibratedController
 from pkm_gym.controllers.pkm import PKMController
 
+from pkm_gym.measurement import ServoSpec
+
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
     for cls in (
@@ -31,7 +33,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
 def parameters(name: str) -> list[str]:
     """Names of the keyword parameters that controller ``name`` accepts."""
     signature = inspect.signature(_lookup(name).__init__)
-    return [p for p in signature.parameters if p not in ("self", "env")]
+    return [p for p in signature.parameters if p not in ("self", "env", "spec_or_env")]
 
 
 def _lookup(name: str) -> type[Controller]:
@@ -68,11 +70,12 @@ def _check_values(name: str, cls: type[Controller], params: dict[str, Any]) -> N
             raise ValueError(f"{name}: {key}={value!r} is not valid: must be {allowed}")
 
 
-def make(name: str, env: gym.Env, **params: Any) -> Controller:
-    """The controller ``name`` for ``env``; ValueError for unknown names, parameters or
-    values of the wrong type. ``"sb3:NAME"`` loads the shipped model NAME
-    (``controllers.shipped_models``) and ``"sb3:PATH"`` a model of one's own: a folder
-    that ``pkm-gym train --out`` wrote, or with ``trust=True`` a pickle-based SB3 file."""
+def make(name: str, spec_or_env: ServoSpec | gym.Env, **params: Any) -> Controller:
+    """The controller ``name`` for an arm and camera (a ``ServoSpec``, or a pkm-gym env,
+    which has one); ValueError for unknown names, parameters or values of the wrong type.
+    ``"sb3:NAME"`` loads the shipped model NAME (``controllers.shipped_models``) and
+    ``"sb3:PATH"`` a model of one's own: a folder that ``pkm-gym train --out`` wrote, or
+    with ``trust=True`` a pickle-based SB3 file; both need the env they run on."""
     if name.startswith(SB3_PREFIX):
         require_extra("rl", f"controller {name!r}")
         from pkm_gym.controllers.learned import SB3Policy
@@ -82,7 +85,7 @@ def make(name: str, env: gym.Env, **params: Any) -> Controller:
         if unknown:
             raise ValueError(f"unknown parameters {sorted(unknown)} for sb3; valid: {valid}")
         _check_values(name, SB3Policy, params)
-        return SB3Policy(env, name[len(SB3_PREFIX) :], **params)
+        return SB3Policy(spec_or_env, name[len(SB3_PREFIX) :], **params)
     cls = _lookup(name)
     unknown = set(params) - set(parameters(name))
     if unknown:
@@ -90,4 +93,4 @@ def make(name: str, env: gym.Env, **params: Any) -> Controller:
             f"unknown parameters {sorted(unknown)} for {name!r}; valid: {parameters(name)}"
         )
     _check_values(name, cls, params)
-    return cls(env, **params)
+    return cls(spec_or_env, **params)

@@ -11,6 +11,7 @@ pytest.importorskip("stable_baselines3")
 
 from pkm_gym.benchmarks.batched import batchable, run_batched  # noqa: E402
 from pkm_gym.benchmarks.jobs import JobRunner  # noqa: E402
+from pkm_gym.benchmarks.records import TIMING_FIELDS  # noqa: E402
 from pkm_gym.benchmarks.suites import Suite  # noqa: E402
 
 SPEC = "sb3:puma560_eye_to_hand_3j_sac"
@@ -21,7 +22,7 @@ SUITE = Suite(
     name="batched",
     controllers=(SPEC,),
 )
-TIMING = {"wall_ms_per_step"}
+TIMING = set(TIMING_FIELDS) | {"steps"}  # batched records log no steps
 CONTINUOUS = {"errors_px", "final_px", "joint_path_rad"}
 
 

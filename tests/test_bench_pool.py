@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from pkm_gym.benchmarks.jobs import WORKER_CRASHED, JobRunner, plan_jobs
 from pkm_gym.benchmarks.local_pool import LocalPool
+from pkm_gym.benchmarks.records import TIMING_FIELDS
 from pkm_gym.benchmarks.report import summarise
 from pkm_gym.benchmarks.suites import Suite
 
@@ -45,7 +46,7 @@ def _raising(suites: list[Suite]):
 
 
 def _no_timing(record: dict) -> dict:
-    return {k: v for k, v in record.items() if k != "wall_ms_per_step"}
+    return {k: v for k, v in record.items() if k not in TIMING_FIELDS}
 
 
 @pytest.mark.slow

@@ -79,7 +79,7 @@ def test_calibrated_jacobian_is_the_nominal_cameras() -> None:
     obs, info = off_env.reset(seed=2)
     controller = controllers.make("ibvs-calibrated", off_env)
     controller.reset(obs, info)
-    q = controller.joint_angles(obs)
+    q = controller.measure(obs, info).q
     full = off_env.unwrapped.held_q.copy()
     full[off_env.unwrapped.active] = q
     nominal_jacobian = exact_env.unwrapped.feature_jacobian(full)

@@ -25,7 +25,7 @@ LAYERS = (
     ("pkm_gym.mjcf_builder", "pkm_gym.rendering", "pkm_gym.camera"),
     ("pkm_gym.registry",),
     ("pkm_gym.robots",),
-    ("pkm_gym.kinematics", "pkm_gym.atomic_files"),
+    ("pkm_gym.kinematics", "pkm_gym.atomic_files", "pkm_gym.measurement"),
 )
 
 

@@ -109,7 +109,7 @@ def test_shipped_models_act_as_the_original_zips(name) -> None:
     assert len(expected) >= 10
     for index, action in enumerate(expected):
         obs = {key: reference[f"{name}/{key}"][index] for key in OBS_KEYS}
-        np.testing.assert_array_equal(controller.act(obs, {}), action)
+        np.testing.assert_array_equal(controller.act_batch(obs), action)
 
 
 def test_doctored_zip_is_refused_unless_trusted_and_never_run(tmp_path, marker) -> None:

@@ -11,11 +11,13 @@ import pytest
 from pkm_gym.benchmarks.episode import run_episode
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
-from pkm_gym.controllers.visibility import HiddenFeatures, common_rows, visible_rows
+from pkm_gym.controllers.visibility import HiddenFeatures, common_rows
 
 import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import controllers
+from pkm_gym.envs.observation_codec import measurement_from
 from pkm_gym.envs.occlusion import LostCounter, track_partially
+from pkm_gym.measurement import ServoSpec
 
 PUMA = "pkm_gym/Puma560EyeToHand-v0"
 
@@ -84,13 +86,15 @@ def test_lost_counter_counts_consecutive_frames_per_point() -> None:
 
 
 def test_visible_rows_from_the_observation_mask() -> None:
+    spec = ServoSpec(3, [-1.0] * 3, [1.0] * 3, 0.05, 2, (640, 480))
     obs = {
         "achieved_goal": np.zeros(4, np.float32),
         "observation": np.array([0, 0, 0, 0, 0.5, 0.5, 0.5, 1.0, 0.0], np.float32),
     }
-    assert visible_rows(obs, 3).tolist() == [True, True, False, False]
+    info = {"features_px": np.ones((2, 2)), "goal_px": np.zeros((2, 2))}
+    assert measurement_from(spec, obs, info).visible_rows.tolist() == [True, True, False, False]
     obs["observation"][-1] = 1.0
-    assert visible_rows(obs, 3) is None
+    assert measurement_from(spec, obs, info).visible_rows is None
     assert common_rows(None, None) is None
     both = common_rows(np.array([True, False]), np.array([False, False]))
     assert both.tolist() == [False, False]

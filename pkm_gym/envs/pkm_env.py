@@ -10,6 +10,7 @@ tracked points, ordered (x0, y0, x1, y1, ...). The env wires the parts together:
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import gymnasium as gym
@@ -25,6 +26,7 @@ from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.scene_render import SceneRenderer
 from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
 from pkm_gym.envs.task_camera import TaskCamera
+from pkm_gym.measurement import ServoSpec
 from pkm_gym.registry import EYE_TO_HAND, get_view
 from pkm_gym.robots import get_robot
 from pkm_gym.sensor import Sensor, tracked_points
@@ -46,7 +48,8 @@ class PKMEnv(gym.Env, EzPickle):
     ``hidden`` (points not detected this frame, holding their last value), ``rms_px``,
     ``is_success``, ``failure`` and, named as privileged (analysis and the baselines
     that need them only), the exact feature Jacobian (px/rad), q, pose error and, at
-    reset, the camera's nominal calibration (``envs.task_camera``).
+    reset, the camera's nominal calibration (``envs.task_camera``). ``servo_spec`` is
+    the arm and camera as a controller sees them (``pkm_gym.measurement``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1 / STEP_SECONDS))}
@@ -95,6 +98,14 @@ class PKMEnv(gym.Env, EzPickle):
         self._active_low = self.q_low[: self.n_joints].copy()
         self._active_high = self.q_high[: self.n_joints].copy()
         self.action_space, self.observation_space = env_spaces(self.n_joints, self.n_points, opts)
+        self.servo_spec = ServoSpec(
+            self.n_joints,
+            self.q_low[self.active],
+            self.q_high[self.active],
+            self.max_step,
+            self.n_points,
+            self.image_size,
+        )
 
         self.frames = SceneRenderer(
             self.model, self.image_size, self.camera_name, self.hidden_groups
@@ -109,6 +120,8 @@ class PKMEnv(gym.Env, EzPickle):
         self._needs_reset = True
         self._achieved = np.zeros(self.n_features)
         self._desired32 = np.zeros(self.n_features, dtype=np.float32)
+        #: Wall time (s) spent on the privileged info since the env was made.
+        self.privileged_seconds = 0.0
 
     # ----- action scale helpers (controllers use these, never a guessed scale) --------
     def action_to_radians(self, action: np.ndarray) -> np.ndarray:
@@ -220,11 +233,13 @@ class PKMEnv(gym.Env, EzPickle):
             "joint_limit": clipped,
         }
         if self.options.privileged_info:
+            start = time.perf_counter()
             q = self.data.qpos.copy()
             info["privileged_jacobian"] = self.feature_jacobian(q)
             info["privileged_q"] = q[self.active]
             info["privileged_q_goal"] = self.q_goal[self.active].copy()
             info["privileged_pose_error"] = pose_error(self.data, self._goal_data)
+            self.privileged_seconds += time.perf_counter() - start
         return info
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
