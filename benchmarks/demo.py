@@ -49,5 +49,11 @@ def describe(record: dict[str, Any], out_dir: Path) -> str:
         lines.append(
             f"  estimated vs exact J u: median cosine {sorted(cosines)[len(cosines) // 2]:.3f}"
         )
+    if "video" in record:
+        video = record["video"]
+        lines.append(
+            f"  demo.mp4: {video['frames']} frames at {video['fps']:g} fps, "
+            f"{video['seconds']:.1f} s (first and last frames held)"
+        )
     lines.append(f"  wrote {', '.join(sorted(p.name for p in out_dir.glob('demo*')))} in {out_dir}")
     return "\n".join(lines)

@@ -344,10 +344,12 @@ def _video(args: argparse.Namespace) -> int:
     spec = trusted(args.controller) if args.trust_model else args.controller
     record = record_video(suite, spec, args.seed, args.out, args.fps)
     outcome = "solved" if record["success"] else f"failed ({record['failure']})"
+    video = record["video"]
     print(
         f"{record['suite']}, {args.controller}, seed {args.seed}: {outcome} in "
         f"{record['iterations']} iterations, final error {record['final_px']:.2f} px; "
-        f"wrote {args.out}"
+        f"wrote {args.out} ({video['frames']} frames at {video['fps']:g} fps, "
+        f"{video['seconds']:.1f} s)"
     )
     return 0
 

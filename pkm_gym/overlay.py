@@ -8,7 +8,10 @@ import numpy as np
 
 from pkm_gym.registry import MARKERS
 
-GHOST_RGBA = (0.55, 0.55, 0.55, 0.35)
+# The arm at the goal: translucent light blue, lit from within, so that it reads against
+# the gray floor and beside the light arm at normal video size.
+GHOST_RGBA = (0.35, 0.7, 1.0, 0.45)
+GHOST_EMISSION = 0.35
 
 
 def add_ghost(
@@ -17,20 +20,23 @@ def add_ghost(
     option: mujoco.MjvOption,
     scene: mujoco.MjvScene,
 ) -> None:
-    """Add the arm at ``goal_data``'s pose to ``scene`` as a translucent gray ghost (the
-    gray hand of the report's Figure 3.3); static scenery is not duplicated."""
+    """Add the arm at ``goal_data``'s pose to ``scene`` as a translucent blue ghost (the
+    gray hand of the report's Figure 3.3, in a colour that stands out from the floor);
+    static scenery is not duplicated."""
     first = scene.ngeom
     mujoco.mjv_addGeoms(
         model, goal_data, option, mujoco.MjvPerturb(), mujoco.mjtCatBit.mjCAT_DYNAMIC, scene
     )
     for i in range(first, scene.ngeom):
         scene.geoms[i].rgba[:] = GHOST_RGBA
-        scene.geoms[i].emission = 0.0
+        scene.geoms[i].emission = GHOST_EMISSION
 
 
-def draw_features(frame: np.ndarray, current_px: np.ndarray, goal_px: np.ndarray) -> np.ndarray:
+def draw_features(
+    frame: np.ndarray, current_px: np.ndarray, goal_px: np.ndarray, label: bool = True
+) -> np.ndarray:
     """A copy of ``frame`` (RGB uint8) with current features as circles, goal features as
-    crosses, a line from each to its goal, and the RMS error in px."""
+    crosses, a line from each to its goal, and (``label``) the RMS error in px."""
     canvas = np.ascontiguousarray(frame).copy()
     colours = [marker.draw_rgb for marker in MARKERS]
     for i, (now, goal) in enumerate(zip(current_px, goal_px, strict=True)):
@@ -40,6 +46,8 @@ def draw_features(frame: np.ndarray, current_px: np.ndarray, goal_px: np.ndarray
         cv2.line(canvas, a, b, (255, 255, 255), 1, cv2.LINE_AA)
         cv2.circle(canvas, a, 7, colour, 1, cv2.LINE_AA)
         cv2.drawMarker(canvas, b, colour, cv2.MARKER_CROSS, 12, 1)
+    if not label:
+        return canvas
     rms = float(np.sqrt(np.mean(np.sum((current_px - goal_px) ** 2, axis=1))))
     cv2.putText(
         canvas,

@@ -8,6 +8,8 @@ MPEG-4 Part 2 ("mp4v") through OpenCV when imageio is missing; a GIF goes throug
 from __future__ import annotations
 
 import importlib.util
+import itertools
+import math
 import os
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -19,6 +21,11 @@ from pkm_gym.atomic_files import atomic_path
 
 SUFFIXES = (".mp4", ".gif")
 MIN_SECONDS = 4.0  # the shortest episode video: first and last frames are held to reach it, s
+HOLD_FIRST_S = 0.5  # the first frame is shown this long, s
+HOLD_LAST_S = 1.0  # and the last frame at least this long, s
+MOTION_S = MIN_SECONDS - HOLD_FIRST_S - HOLD_LAST_S  # a short episode's motion is slowed to this
+MIN_FPS = 4.0  # slowed no further than this, frames per second
+STRIP_PX = 30  # height of a panel's title strip, px
 TEXT_SCALE = 0.5  # OpenCV font scale: about 11 px tall glyphs
 TEXT_LINE_PX = 18  # baseline-to-baseline distance of annotation lines, px
 TEXT_MARGIN_PX = 6  # gap between the frame's corner and the text box, px
@@ -46,6 +53,82 @@ def annotate(frame: np.ndarray, lines: list[str]) -> np.ndarray:
         origin = (2 * TEXT_MARGIN_PX, TEXT_MARGIN_PX + (i + 1) * TEXT_LINE_PX - 4)
         cv2.putText(canvas, line, origin, font, TEXT_SCALE, (255, 255, 255), 1, cv2.LINE_AA)
     return canvas
+
+
+def _text_width(line: str, scale: float) -> int:
+    return cv2.getTextSize(line, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)[0][0]
+
+
+def strip(width: int, lines: list[str], centred: bool = False) -> np.ndarray:
+    """A dark band ``width`` px wide with ``lines`` of white text, one per
+    ``STRIP_PX`` rows (RGB uint8): a panel's title, or a video's status line."""
+    band = np.full((STRIP_PX * max(1, len(lines)), width, 3), 32, np.uint8)
+    scale = 0.6
+    for i, line in enumerate(lines):
+        while scale > 0.3 and _text_width(line, scale) > width - 2 * TEXT_MARGIN_PX:
+            scale -= 0.05
+        left = (width - _text_width(line, scale)) // 2 if centred else 2 * TEXT_MARGIN_PX
+        baseline = i * STRIP_PX + STRIP_PX // 2 + 6
+        cv2.putText(
+            band,
+            line,
+            (left, baseline),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            scale,
+            (255, 255, 255),
+            1,
+            cv2.LINE_AA,
+        )
+    return band
+
+
+def titled(frame: np.ndarray, title: str) -> np.ndarray:
+    """``frame`` with ``title`` centred in a dark strip above it."""
+    frame = _check_frame(frame)
+    return np.vstack([strip(frame.shape[1], [title], centred=True), frame])
+
+
+def crop(frame: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
+    """The part ``box`` = (left, top, right, bottom) px of ``frame``, scaled back to the
+    frame's size."""
+    frame = _check_frame(frame)
+    left, top, right, bottom = box
+    part = frame[top:bottom, left:right]
+    return cv2.resize(part, (frame.shape[1], frame.shape[0]), interpolation=cv2.INTER_LINEAR)
+
+
+def held(frames: Iterable[np.ndarray], fps: float) -> Iterator[np.ndarray]:
+    """``frames`` with the first one shown ``HOLD_FIRST_S`` and the last one at least
+    ``HOLD_LAST_S``, and longer where that makes the video ``MIN_SECONDS`` long at
+    ``fps``."""
+    count, last = 0, None
+    for frame in frames:
+        repeats = max(1, round(fps * HOLD_FIRST_S)) if count == 0 else 1
+        for _ in range(repeats):
+            yield frame
+        count, last = count + repeats, frame
+    if last is None:
+        return
+    shortest = math.ceil(fps * MIN_SECONDS - 1e-9)
+    for _ in range(max(round(fps * HOLD_LAST_S), shortest - count)):
+        yield last
+
+
+def paced(
+    frames: Iterable[np.ndarray], fps: float | None, natural_fps: float
+) -> tuple[float, Iterator[np.ndarray]]:
+    """The frame rate and the frames (held: ``held``) of an episode video. With ``fps``
+    None, an episode too short to last ``MOTION_S`` at ``natural_fps`` is slowed to last
+    that long (at ``MIN_FPS`` at the slowest); it reads its first frames ahead to know."""
+    stream = iter(frames)
+    if fps is not None:
+        return float(fps), held(stream, fps)
+    enough = math.ceil(natural_fps * MOTION_S)
+    head = list(itertools.islice(stream, enough))
+    rate = float(natural_fps)
+    if len(head) < enough:
+        rate = max(MIN_FPS, min(rate, len(head) / MOTION_S))
+    return rate, held(itertools.chain(head, stream), rate)
 
 
 def side_by_side(left: np.ndarray, right: np.ndarray) -> np.ndarray:

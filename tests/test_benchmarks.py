@@ -6,6 +6,7 @@ import csv
 import json
 
 import cv2
+import numpy as np
 import pytest
 from conftest import decode_video
 from pkm_gym.benchmarks.episode import parse_controller, split_controller_list
@@ -15,6 +16,7 @@ from pkm_gym.benchmarks.suites import Suite, ad_hoc_suite, get_suite, parse_seed
 from pkm_gym.benchmarks.video_episode import record_video
 
 from pkm_gym.cli import main
+from pkm_gym.video import MIN_FPS, MIN_SECONDS, MOTION_S, STRIP_PX
 
 EPISODE_KEYS = {
     "env",
@@ -111,14 +113,33 @@ def test_bad_controller_fails_before_writing(tmp_path, capsys) -> None:
         main(["bench", "--suite", "smoke", "--seeds", "0-3", "--out", str(out)])
 
 
-def test_video_decodes_to_one_frame_per_step(tmp_path) -> None:
+def _bright_pixels(band: np.ndarray) -> int:
+    return int(np.count_nonzero(band.max(axis=2) > 200))
+
+
+@pytest.mark.parametrize("fps", [None, 30.0])
+def test_video_holds_every_step_titled_and_lasts_long_enough(tmp_path, fps) -> None:
     path = tmp_path / "episode.mp4"
     kwargs = {"n_joints": 3, "start_within_rad": 0.3, "image_size": [320, 240]}
     suite = Suite("pkm_gym/Puma560EyeToHand-v0", kwargs)
-    record = record_video(suite, "ibvs-exact", 0, path)
+    record = record_video(suite, "ibvs-exact", 0, path, fps)
     frames, _ = decode_video(path)
-    assert len(frames) == record["iterations"] + 1
-    assert frames[0].shape == (240, 640, 3)  # task view beside scene view
+    video = record["video"]
+    steps = record["iterations"] + 1
+    assert len(frames) == video["frames"] > steps  # every step, the first and last held
+    slowed = max(MIN_FPS, min(20, steps / MOTION_S))  # a short episode, slowed
+    assert video["fps"] == pytest.approx(fps or slowed)
+    assert video["seconds"] == pytest.approx(len(frames) / video["fps"])
+    assert video["seconds"] >= MIN_SECONDS - 1e-9
+    capture = cv2.VideoCapture(str(path))
+    assert capture.get(cv2.CAP_PROP_FPS) == pytest.approx(video["fps"], rel=1e-3)
+    strip = STRIP_PX
+    assert frames[0].shape == (strip + 240 + 2 * strip, 640, 3)  # titles, panels, status
+    first = frames[0]
+    for panel in (first[:strip, :320], first[:strip, 320:]):  # each panel titled
+        assert _bright_pixels(panel) > 50
+    assert _bright_pixels(first[-2 * strip :]) > 200  # the status line and legend
+    assert _bright_pixels(first[strip : strip + 24, :320]) < 20  # no error text on the image
 
 
 def test_demo_writes_video_plots_and_summary(tmp_path, capsys) -> None:
@@ -126,7 +147,9 @@ def test_demo_writes_video_plots_and_summary(tmp_path, capsys) -> None:
     assert main(["demo", "--out", str(out)]) == 0
     record = json.loads((out / "demo_episode.json").read_text())
     capture = cv2.VideoCapture(str(out / "demo.mp4"))
-    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == record["iterations"] + 1
+    frames = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    assert frames == record["video"]["frames"] > record["iterations"] + 1
+    assert frames / capture.get(cv2.CAP_PROP_FPS) >= MIN_SECONDS - 0.01
     for plot in ("demo_error.png", "demo_jacobian_tracking.png"):
         assert cv2.imread(str(out / plot)) is not None
     printed = capsys.readouterr().out

@@ -83,3 +83,49 @@ def test_bad_input_is_refused_and_leaves_no_file(tmp_path) -> None:
     with pytest.raises(ValueError, match="RGB uint8"):
         video.write_video([np.zeros((32, 32), np.float32)], tmp_path / "episode.gif", fps=20)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_held_shows_the_first_and_last_frames_long_enough() -> None:
+    short = [int(f[0, 0, 0]) for f in video.held(_frames(5, 16, 16), fps=20)]
+    assert len(short) == 20 * video.MIN_SECONDS  # 5 frames stretched to 4 s at 20 fps
+    held_first = round(20 * video.HOLD_FIRST_S)
+    assert short[: held_first + 4] == [0] * held_first + [30, 60, 90, 120]
+    assert short[held_first + 4 :] == [120] * (len(short) - held_first - 4)  # the last, held
+    long = list(video.held(_frames(8, 16, 16) * 25, fps=20))  # 200 frames: 10 s already
+    assert len(long) == 200 + (held_first - 1) + 20 * video.HOLD_LAST_S
+
+
+@pytest.mark.parametrize(
+    ("count", "fps", "rate"),
+    [
+        (23, None, 23 / video.MOTION_S),  # a short episode is slowed
+        (100, None, 20.0),  # a long one plays at the env's rate
+        (3, None, video.MIN_FPS),  # but never slower than MIN_FPS
+        (23, 30.0, 30.0),  # a rate given is kept
+    ],
+)
+def test_paced_videos_last_at_least_min_seconds(count, fps, rate) -> None:
+    got, frames = video.paced([np.zeros((16, 16, 3), np.uint8)] * count, fps, natural_fps=20)
+    frames = list(frames)
+    assert got == pytest.approx(rate)
+    assert len(frames) / got >= video.MIN_SECONDS - 1e-9
+    assert len(frames) >= count
+
+
+def test_titled_writes_its_title_in_a_strip_above_the_frame() -> None:
+    frame = np.full((60, 200, 3), 100, np.uint8)
+    out = video.titled(frame, "task camera")
+    assert out.shape == (60 + video.STRIP_PX, 200, 3)
+    np.testing.assert_array_equal(out[video.STRIP_PX :], frame)
+    title, blank = out[: video.STRIP_PX], video.strip(200, [""])
+    assert np.count_nonzero(np.any(title != blank, axis=2)) > 100  # glyph pixels
+    assert np.all(title.max(axis=2) < 256) and title.max() > 200  # bright text on dark
+    left = np.nonzero(np.any(title != blank, axis=2))[1]
+    assert abs((left.min() + left.max()) / 2 - 100) < 10  # centred
+
+
+def test_crop_scales_the_box_back_to_the_frame_size() -> None:
+    frame = np.zeros((40, 80, 3), np.uint8)
+    frame[10:20, 20:40] = 255
+    out = video.crop(frame, (20, 10, 40, 20))
+    assert out.shape == frame.shape and out.min() == 255
