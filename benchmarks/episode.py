@@ -195,10 +195,11 @@ def run_episode(
     controller: controllers.Controller,
     seed: int,
     keep_tangents: bool = False,
+    log_steps: bool = True,
 ) -> dict[str, Any]:
     """Run ``controller`` on ``env.reset(seed=seed)`` until terminated or truncated and
-    return ``Episode.record()``."""
-    episode = Episode(env, controller, seed, keep_tangents)
+    return ``Episode.record()`` (with ``log_steps``, its ``steps`` log for replay)."""
+    episode = Episode(env, controller, seed, keep_tangents, log_steps)
     for _ in episode.steps():
         pass
     return episode.record()

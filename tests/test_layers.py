@@ -16,6 +16,7 @@ FOLDERS = {
 }
 LAYERS = (
     ("pkm_gym.cli",),
+    ("pkm_gym.hardware",),
     ("pkm_gym.benchmarks",),
     ("pkm_gym.controllers",),
     ("pkm_gym.envs", "pkm_gym.model_view"),

@@ -1,0 +1,21 @@
+"""The hardware boundary: a joint-space arm and a feature source as protocols, the limits
+enforced between them and any controller, and the servo loop that runs a controller on
+them and logs each episode as the benchmark harness does. ``simulated`` implements both
+protocols from the MuJoCo scene (rendered frames through the detector), ``sources`` from
+a camera, a video file or an image folder, ``dry_run`` an arm that only logs commands.
+How to write a driver for a real arm: ``docs/hardware.md``."""
+
+from pkm_gym.hardware.dry_run import DryRunArm
+from pkm_gym.hardware.guard import LimitedArm
+from pkm_gym.hardware.loop import servo, servo_spec
+from pkm_gym.hardware.protocols import FeatureReading, FeatureSource, JointArm
+
+__all__ = [
+    "DryRunArm",
+    "FeatureReading",
+    "FeatureSource",
+    "JointArm",
+    "LimitedArm",
+    "servo",
+    "servo_spec",
+]

@@ -1,0 +1,125 @@
+"""Feature sources from frames: a camera, a video file or an image folder, through the
+same marker detector and tracker as the image-feature envs (``pkm_gym.features``)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pkm_gym.envs.occlusion import track_partially
+from pkm_gym.features import detect_markers, track_markers
+from pkm_gym.hardware.protocols import FeatureReading
+from pkm_gym.registry import MARKER_COLOURS
+
+#: Image files an image folder is read from, in name order.
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
+
+
+def capture_frames(source: int | str) -> Iterator[np.ndarray]:
+    """RGB frames (H, W, 3) uint8 from ``cv2.VideoCapture``: a device index (a camera)
+    or a video file or stream; ValueError when it cannot be opened."""
+    capture = cv2.VideoCapture(source)
+    if not capture.isOpened():
+        raise ValueError(f"cannot open the camera or video {source!r}")
+    try:
+        while True:
+            ok, bgr = capture.read()
+            if not ok:
+                return
+            yield cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    finally:
+        capture.release()
+
+
+def folder_frames(folder: str | Path) -> Iterator[np.ndarray]:
+    """RGB frames from the image files of ``folder`` in name order; ValueError when it
+    holds none."""
+    paths = sorted(p for p in Path(folder).iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    if not paths:
+        raise ValueError(f"no {'/'.join(IMAGE_SUFFIXES)} images in {folder}")
+    for path in paths:
+        yield read_image(path)
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """An image file as RGB (H, W, 3) uint8; ValueError when it is not one."""
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise ValueError(f"cannot read an image from {path}")
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def open_frames(source: str) -> Iterator[np.ndarray]:
+    """Frames from a device index ("0"), an image folder or a video file."""
+    if source.isdigit():
+        return capture_frames(int(source))
+    if Path(source).is_dir():
+        return folder_frames(source)
+    if not Path(source).exists():
+        raise ValueError(f"{source!r} is not a camera index, an image folder or a video file")
+    return capture_frames(source)
+
+
+def detect_goal(frame: np.ndarray, n_points: int) -> np.ndarray:
+    """Goal features (2k,) px: the markers found in a goal frame; ValueError naming the
+    colours it misses."""
+    colours = MARKER_COLOURS[:n_points]
+    found = detect_markers(frame, colours)
+    if not found.visible.all():
+        missing = [c for c, seen in zip(colours, found.visible, strict=True) if not seen]
+        raise ValueError(f"the goal frame does not show the markers {missing}")
+    return found.centroids.ravel()
+
+
+class MarkerFeatures:
+    """The markers of ``colours`` (default: the first ``n_points`` marker colours)
+    tracked across ``frames`` (a callable giving the next RGB frame, or an iterator of
+    them): detected in the whole first
+    frame, then searched around the last centroids (``features.track_markers``; while
+    some are hidden, ``occlusion.track_partially``); a hidden marker keeps its last
+    value. ``image_size`` (width, height) px is checked on every frame."""
+
+    def __init__(
+        self,
+        frames: Callable[[], np.ndarray] | Iterator[np.ndarray],
+        n_points: int,
+        image_size: tuple[int, int],
+        colours: tuple[str, ...] | None = None,
+    ) -> None:
+        if not 1 <= n_points <= len(MARKER_COLOURS):
+            raise ValueError(f"n_points must be 1 to {len(MARKER_COLOURS)}, got {n_points}")
+        self._next = frames if callable(frames) else lambda: next(frames)
+        self.n_points, self.image_size = int(n_points), tuple(image_size)
+        self.colours = MARKER_COLOURS[: self.n_points] if colours is None else tuple(colours)
+        if len(self.colours) != self.n_points:
+            raise ValueError(f"{len(self.colours)} colours for {self.n_points} points")
+        self._last: np.ndarray | None = None
+        self._hidden = np.zeros(self.n_points, dtype=bool)
+
+    def restart(self) -> None:
+        """Forget the tracked markers (a new episode): search the whole next frame."""
+        self._last, self._hidden = None, np.zeros(self.n_points, dtype=bool)
+
+    def read(self) -> FeatureReading:
+        try:
+            frame = self._next()
+        except StopIteration:
+            raise EOFError("the frame source has no more frames") from None
+        height, width = frame.shape[:2]
+        if (width, height) != self.image_size:
+            raise ValueError(f"a {width}x{height} frame from a {self.image_size} source")
+        if self._last is None:
+            found = detect_markers(frame, self.colours)
+        elif self._hidden.any():
+            found = track_partially(frame, self._last, self._hidden, self.colours)
+        else:
+            found = track_markers(frame, self._last, self.colours)
+        last = self._last if self._last is not None else np.full((self.n_points, 2), np.nan)
+        centroids = np.where(found.visible[:, None], found.centroids, last)
+        if np.all(np.isfinite(centroids)):
+            self._last = centroids
+        self._hidden = ~found.visible
+        return FeatureReading(centroids.ravel(), found.visible.copy(), frame)

@@ -1,0 +1,114 @@
+"""The hardware boundary: limits enforced whatever a controller outputs, the servo loop
+on the simulated arm and camera (rendered frames through the detector) solving the env's
+tasks, frames from an image folder, and hardware records that replay and report."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from pkm_gym.benchmarks.episode import run_episode
+from pkm_gym.benchmarks.replay import replay_record
+from pkm_gym.benchmarks.report import summarise
+
+import pkm_gym  # noqa: F401  (registers the ids)
+from pkm_gym import controllers
+from pkm_gym.hardware import DryRunArm, FeatureSource, JointArm, LimitedArm, servo, servo_spec
+from pkm_gym.hardware.simulated import SimulatedScene
+from pkm_gym.hardware.sources import MarkerFeatures, detect_goal, folder_frames
+
+ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
+IMAGE_TASKS = {"n_joints": 3, "start_within_rad": 1.0, "features": "image"}
+
+
+def test_no_command_past_a_limit_or_over_max_step_reaches_the_arm() -> None:
+    low, high = np.array([-1.0, -0.5, 0.0]), np.array([1.0, 0.5, 2.0])
+    arm = DryRunArm([0.99, -0.49, 1.0], low, high, max_step=0.05, follow=True)
+    assert isinstance(arm, JointArm)
+    limited = LimitedArm(arm)
+    rng = np.random.default_rng(0)
+    wild = [np.array([np.nan, 0, 0]), np.array([np.inf, -np.inf, 1e300])]
+    for action in wild + [rng.normal(0, 50, 3) for _ in range(300)]:
+        limited.command(action)
+        assert np.all(arm.q >= low) and np.all(arm.q <= high)
+    moves = np.array(arm.commands)
+    assert np.max(np.abs(moves)) <= 0.05 + 1e-15
+    assert limited.refusals == 2 and not np.any(moves[0]) and limited.clipped > 0
+    for _ in range(100):  # pushed on: every joint stops at its upper limit
+        limited.command(np.full(3, 7.0))
+    np.testing.assert_allclose(arm.q, high, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="action for 3 joints"):
+        limited.command(np.zeros(2))
+
+
+def _simulated(env: gym.Env, seed: int, name: str = "pkm") -> tuple[dict, SimulatedScene]:
+    scene = SimulatedScene(env, seed)
+    assert isinstance(scene.camera, FeatureSource)
+    controller = controllers.make(name, servo_spec(scene.arm, scene.camera))
+    record = servo(controller, scene.arm, scene.camera, scene.goal_px)
+    return {
+        "env": ENV_ID,
+        "env_kwargs": IMAGE_TASKS,
+        "suite": "hw",
+        "controller": name,
+        "seed": seed,
+    } | record, scene
+
+
+def test_the_simulated_hardware_path_solves_the_tasks_the_env_solves() -> None:
+    env = gym.make(ENV_ID, **IMAGE_TASKS)
+    hardware, direct = [], []
+    for seed in range(4):
+        record, scene = _simulated(env, seed)
+        goal = scene.goal_px.copy()
+        direct.append(run_episode(env, controllers.make("pkm", env), seed, log_steps=False))
+        np.testing.assert_allclose(goal, env.unwrapped.goal_px, atol=1e-9)  # same detector
+        hardware.append(record)
+        assert record["steps"]["actions"] and record["refused_commands"] == 0
+    env.close()
+    assert [r["success"] for r in hardware] == [r["success"] for r in direct]
+    assert sum(r["success"] for r in hardware) >= 3
+    for ours, theirs in zip(hardware, direct, strict=True):
+        if ours["success"]:
+            assert abs(ours["iterations"] - theirs["iterations"]) <= 5
+    (row,) = summarise(hardware)  # the report reads hardware records
+    assert row["episodes"] == 4
+    assert all(replay_record(record).same for record in hardware)
+
+
+def test_frames_from_an_image_folder_give_the_features_of_the_frames(tmp_path) -> None:
+    import cv2
+
+    env = gym.make(ENV_ID, **IMAGE_TASKS)
+    scene = SimulatedScene(env, 1)
+    frames = []
+    for index in range(4):
+        reading = scene.camera.read()
+        frames.append(reading)
+        bgr = cv2.cvtColor(reading.frame, cv2.COLOR_RGB2BGR)
+        cv2.imwrite(str(tmp_path / f"frame_{index:03d}.png"), bgr)
+        scene.arm.move_joints(np.full(3, 0.03))
+    env.close()
+    source = MarkerFeatures(folder_frames(tmp_path), 4, (640, 480))
+    for expected in frames:
+        reading = source.read()
+        np.testing.assert_array_equal(reading.features_px, expected.features_px)
+    with pytest.raises(EOFError):
+        source.read()
+    first = cv2.imread(str(tmp_path / "frame_000.png"))[..., ::-1]
+    np.testing.assert_array_equal(detect_goal(first, 4), frames[0].features_px)
+    with pytest.raises(ValueError, match="does not show the markers"):
+        detect_goal(np.zeros_like(first), 4)
+
+
+def test_the_loop_refuses_a_controller_for_another_arm_and_a_blind_start() -> None:
+    env = gym.make(ENV_ID, **IMAGE_TASKS)
+    scene = SimulatedScene(env, 0)
+    other = controllers.make("pkm", gym.make(ENV_ID, n_joints=6, start_within_rad=1.0))
+    with pytest.raises(ValueError, match="another arm or camera"):
+        servo(other, scene.arm, scene.camera, scene.goal_px)
+    blind = MarkerFeatures(lambda: np.zeros((480, 640, 3), np.uint8), 4, (640, 480))
+    controller = controllers.make("pkm", servo_spec(scene.arm, blind))
+    with pytest.raises(ValueError, match="does not show every marker"):
+        servo(controller, scene.arm, blind, scene.goal_px)
+    env.close()

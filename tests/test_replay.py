@@ -1,0 +1,65 @@
+"""Replay: a logged bench episode fed to its controller again gives the same actions bit
+for bit, after a trip through ``episodes.jsonl``; another controller does not."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from pkm_gym.benchmarks.episode import make_controller, run_episode
+from pkm_gym.benchmarks.replay import replay_record
+from pkm_gym.benchmarks.step_log import logged_measurements
+
+import pkm_gym  # noqa: F401  (registers the ids)
+
+ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
+
+
+def _logged(spec: str, env_kwargs: dict, seed: int) -> dict:
+    env = gym.make(ENV_ID, **env_kwargs)
+    record = run_episode(env, make_controller(spec, env), seed)
+    env.close()
+    record |= {
+        "env": ENV_ID,
+        "env_kwargs": env_kwargs,
+        "suite": "t",
+        "controller": spec,
+        "seed": seed,
+    }
+    return json.loads(json.dumps(record))  # as episodes.jsonl holds it
+
+
+@pytest.mark.parametrize(
+    ("spec", "env_kwargs"),
+    [
+        ("pkm", {"n_joints": 6, "start_within_rad": 1.0, "privileged_info": True}),
+        ("broyden", {"n_joints": 3, "start_within_rad": 1.0, "pixel_noise": 0.5}),
+        ("pkm[law=gradient]", {"n_joints": 3, "start_within_rad": 1.0}),
+    ],
+)
+def test_a_logged_episode_replays_to_the_same_actions(spec, env_kwargs) -> None:
+    record = _logged(spec, env_kwargs, seed=4)
+    result = replay_record(record)
+    assert result.steps == record["iterations"] > 5
+    assert result.same and result.first_difference is None and result.largest_difference == 0.0
+    _, measurements, actions = logged_measurements(record["steps"])
+    assert len(measurements) == len(actions) + 1
+    # The log's last measurement is the episode's end: its error is the final error.
+    final = measurements[-1]
+    rms = np.sqrt(np.mean(np.sum(final.error_px.reshape(-1, 2) ** 2, axis=1)))
+    assert rms == pytest.approx(record["final_px"], rel=1e-4)  # the env rounds the goal to float32
+
+
+def test_another_controller_replayed_on_the_log_differs_and_oracles_are_refused() -> None:
+    record = _logged("pkm", {"n_joints": 3, "start_within_rad": 1.0}, seed=2)
+    other = replay_record(record, "broyden[damping=1.0]")
+    assert not other.same and other.first_difference is not None
+    with pytest.raises(ValueError, match="privileged info"):
+        replay_record(record, "ibvs-exact")
+    with pytest.raises(ValueError, match="no step log"):
+        replay_record({**record, "steps": None})
+    broken = {**record, "steps": {**record["steps"], "actions": record["steps"]["actions"][:-2]}}
+    with pytest.raises(ValueError, match="one measurement more than actions"):
+        replay_record(broken)
