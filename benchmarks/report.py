@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import io
+import textwrap
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
@@ -127,7 +128,34 @@ def summary_csv(rows: list[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
+#: What each column of ``summary_markdown`` means, in its order.
+COLUMN_MEANINGS = (
+    ("suite", "the suite's name: env id and options"),
+    ("controller", "the controller spec"),
+    ("n", "episodes"),
+    ("success", "share of episodes the env counted as solved (RMS error within success_px)"),
+    ("median iters", "env steps (exploration included) to success, over the solved episodes"),
+    ("p90 iters", "90th percentile of the same"),
+    ("ever <= success px", "share of episodes whose RMS error was within success_px at a step"),
+    *(
+        (f"final <= {t:g} px", f"share of episodes whose last-step RMS error is within {t:g} px")
+        for t in THRESHOLDS_PX
+    ),
+    ("median final px", "median RMS image error at the last step, px"),
+    ("p90 final px", "90th percentile of the same, px"),
+    ("median path rad", "median joint path length, sum of |dq| over the steps, rad"),
+    (
+        "median cos(J u)",
+        "median cosine between the controller's estimated and the exact image Jacobian "
+        "times the step direction u = dq/|dq| (- for controllers without an estimate)",
+    ),
+    ("ms/step", "mean wall time per step, the controller's and the env's, ms"),
+    ("failures", "why the others ended, with counts (timeout: the step limit)"),
+)
+
+
 def summary_markdown(rows: list[dict[str, Any]]) -> str:
+    """The summary table: a row per (suite, controller), a column per statistic."""
     headers = [
         "suite",
         "controller",
@@ -150,6 +178,22 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def summary_document(records: list[dict[str, Any]], rows: list[dict[str, Any]]) -> str:
+    """summary.md: a heading, the suites (name, env, options, episodes), the table
+    (``summary_markdown``) and what each column means."""
+    lines = ["# Benchmark summary", "", "Suites:", ""]
+    for suite in _suites(records):
+        episodes = [r for r in records if r["suite"] == suite]
+        first = episodes[0]
+        options = ", ".join(f"{k}={v!r}" for k, v in first.get("env_kwargs", {}).items())
+        seeds = len({r["seed"] for r in episodes})
+        where = f"`{first['env']}`" + (f" ({options})" if options else "")
+        lines.append(f"- {suite}: {where}, {seeds} seeds, {len(episodes)} episodes")
+    lines += ["", summary_markdown(rows), "Columns:", ""]
+    lines += [f"- {name}: {meaning}" for name, meaning in COLUMN_MEANINGS]
+    return "\n".join(lines) + "\n"
+
+
 def _suites(records: list[dict[str, Any]]) -> list[str]:
     return list(dict.fromkeys(record["suite"] for record in records))
 
@@ -167,15 +211,40 @@ def _grid(count: int) -> tuple[plt.Figure, np.ndarray]:
     return figure, axes.ravel()
 
 
+#: Iteration axes turn logarithmic past this many steps (linear below it), so that
+#: controllers that finish in a few steps do not pile up at the left of a 200-step axis.
+LINEAR_STEPS = 10
+
+
+def iteration_axis(axis: plt.Axes, last: float) -> None:
+    """Make ``axis``'s x an iteration axis up to ``last``: linear to ``LINEAR_STEPS``, then
+    logarithmic, where it reaches further than three times that."""
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+    if last <= 3 * LINEAR_STEPS:
+        axis.set_xlim(0, max(last, 1))
+        return
+    axis.set_xscale("symlog", linthresh=LINEAR_STEPS, linscale=1.0)
+    ticks = [t for t in (0, 2, 4, 6, 8, 10, 20, 50, 100, 200, 500, 1000, 2000) if t <= last]
+    axis.xaxis.set_major_locator(FixedLocator(ticks))
+    axis.xaxis.set_major_formatter(ScalarFormatter())
+    axis.xaxis.set_minor_formatter(NullFormatter())
+    axis.set_xlim(0, last)
+
+
 def _plot_per_suite(
     records: list[dict[str, Any]],
     path: Path,
-    draw: Callable[[plt.Axes, list[dict[str, Any]], Colour, str], None],
+    draw: Callable[[plt.Axes, list[dict[str, Any]], Colour, str, float], None],
     finish: Callable[[plt.Axes, str], None],
+    caption: str = "",
+    extra_legend: list | None = None,
 ) -> None:
-    """A panel per suite: ``draw(axis, episodes, colour, controller)`` for each controller
-    that ran on it (a colour of its own, up to 20), then ``finish(axis, suite)``; the
-    legend goes on the first panel."""
+    """A panel per suite: ``draw(axis, episodes, colour, controller, width)`` for each
+    controller that ran on it (a colour of its own, up to 20; the first drawn widest, so
+    that a later line on top of it leaves it showing), then ``finish(axis, suite)``; one
+    legend for the figure, right of the panels (with ``extra_legend`` handles after the
+    controllers), and ``caption`` below them."""
     suites, names = _suites(records), _controllers(records)
     figure, axes = _grid(len(suites))
     groups = _groups(records)
@@ -184,12 +253,29 @@ def _plot_per_suite(
         for colour, name in enumerate(names):
             episodes = groups.get((suite, name))
             if episodes:
-                draw(axis, episodes, palette(colour % palette.N), name)
+                width = max(1.0, 2.4 - 0.3 * colour)
+                draw(axis, episodes, palette(colour % palette.N), name, width)
         finish(axis, suite)
         axis.set_title(suite, fontsize=9)
         axis.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    handles: dict[str, Any] = {}
+    for axis in axes[: len(suites)]:
+        for handle, label in zip(*axis.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    for handle in extra_legend or []:
+        handles.setdefault(handle.get_label(), handle)
     figure.tight_layout()
+    figure.legend(
+        list(handles.values()),
+        list(handles),
+        loc="upper left",
+        bbox_to_anchor=(1.0, 1.0),
+        fontsize=8,
+        frameon=False,
+    )
+    if caption:
+        text = "\n".join(textwrap.wrap(caption, 45 * min(len(suites), 3) + 40))
+        figure.text(0.01, 0.0, text, fontsize=8, va="top", ha="left")
     save_figure(figure, path)
 
 
@@ -197,7 +283,9 @@ def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
     """Median RMS error (px) against iteration, quartiles shaded, per controller; an
     episode that has ended keeps its final error."""
 
-    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str) -> None:
+    def draw(
+        axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str, width: float
+    ) -> None:
         episodes = [e for e in episodes if e["errors_px"]]  # a crashed worker's has none
         if not episodes:
             return
@@ -210,7 +298,7 @@ def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
         )
         low, mid, high = np.percentile(np.maximum(padded, 1e-3), [25, 50, 75], axis=0)
         steps = np.arange(length)
-        axis.plot(steps, mid, color=colour, label=name)
+        axis.plot(steps, mid, color=colour, lw=width, label=name)
         axis.fill_between(steps, low, high, color=colour, alpha=0.2)
 
     def finish(axis: plt.Axes, suite: str) -> None:
@@ -218,28 +306,45 @@ def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
         threshold = next(r for r in records if r["suite"] == suite)["env_kwargs"].get(
             "success_px", 1.0
         )
-        axis.axhline(threshold, color="gray", lw=0.8, ls="--", label="success")
+        axis.axhline(threshold, color="gray", lw=0.8, ls="--", label="success threshold")
+        iteration_axis(axis, _longest(records, suite))
         axis.set_xlabel("iteration (env steps)")
         axis.set_ylabel("RMS image error (px)")
 
-    _plot_per_suite(records, path, draw, finish)
+    from matplotlib.patches import Patch
+
+    band = Patch(color="gray", alpha=0.3, label="shaded: middle half of the episodes")
+    caption = (
+        "Line: median over the suite's episodes of the RMS image error at each iteration; "
+        "shaded: 25th to 75th percentile. An episode that has ended keeps its final error."
+    )
+    _plot_per_suite(records, path, draw, finish, caption, [band])
+
+
+def _longest(records: list[dict[str, Any]], suite: str) -> int:
+    """The most iterations of an episode of ``suite``."""
+    return max(r["iterations"] for r in records if r["suite"] == suite)
 
 
 def plot_success_vs_budget(records: list[dict[str, Any]], path: Path) -> None:
     """Fraction of episodes solved within an iteration budget, per controller."""
 
-    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str) -> None:
-        budgets = np.arange(0, max(e["iterations"] for e in episodes) + 1)
+    def draw(
+        axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str, width: float
+    ) -> None:
+        budgets = np.arange(0, _longest(records, episodes[0]["suite"]) + 1)
         solved = np.array([e["iterations"] if e["success"] else np.inf for e in episodes])
         rate = [(solved <= b).mean() for b in budgets]
-        axis.step(budgets, rate, where="post", color=colour, label=name)
+        axis.step(budgets, rate, where="post", color=colour, lw=width, label=name)
 
     def finish(axis: plt.Axes, suite: str) -> None:
         axis.set_ylim(0, 1.02)
+        iteration_axis(axis, _longest(records, suite))
         axis.set_xlabel("iteration budget (env steps)")
         axis.set_ylabel("success rate")
 
-    _plot_per_suite(records, path, draw, finish)
+    caption = "Share of the suite's episodes solved within each iteration budget."
+    _plot_per_suite(records, path, draw, finish, caption)
 
 
 def plot_success_vs_threshold(records: list[dict[str, Any]], path: Path) -> None:
@@ -247,10 +352,12 @@ def plot_success_vs_threshold(records: list[dict[str, Any]], path: Path) -> None
     scale), per controller; the env's success threshold dashed."""
     thresholds = np.logspace(-2, 2.5, 200)
 
-    def draw(axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str) -> None:
+    def draw(
+        axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str, width: float
+    ) -> None:
         finals = np.array([f for f in map(_final_px, episodes) if f is not None], dtype=float)
         rate = [(finals <= t).sum() / len(episodes) for t in thresholds]
-        axis.step(thresholds, rate, where="post", color=colour, label=name)
+        axis.step(thresholds, rate, where="post", color=colour, lw=width, label=name)
 
     def finish(axis: plt.Axes, suite: str) -> None:
         axis.set_xscale("log")
@@ -258,11 +365,12 @@ def plot_success_vs_threshold(records: list[dict[str, Any]], path: Path) -> None
         threshold = next(r for r in records if r["suite"] == suite)["env_kwargs"].get(
             "success_px", 1.0
         )
-        axis.axvline(threshold, color="gray", lw=0.8, ls="--")
+        axis.axvline(threshold, color="gray", lw=0.8, ls="--", label="success threshold")
         axis.set_xlabel("threshold on the final RMS image error (px)")
         axis.set_ylabel("fraction of episodes within it")
 
-    _plot_per_suite(records, path, draw, finish)
+    caption = "Share of the suite's episodes whose last-step RMS error is within each threshold."
+    _plot_per_suite(records, path, draw, finish, caption)
 
 
 def tangent_record(records: list[dict[str, Any]], controller: str = "pkm") -> dict | None:
@@ -273,24 +381,77 @@ def tangent_record(records: list[dict[str, Any]], controller: str = "pkm") -> di
     return None
 
 
+def _coordinate_name(index: int) -> str:
+    """Feature coordinate ``index`` of (x1, y1, x2, y2, ...): ``"x2 (point 2)"``."""
+    return f"{'xy'[index % 2]}{index // 2 + 1} (point {index // 2 + 1})"
+
+
+def tangent_steps(record: dict[str, Any]) -> np.ndarray | None:
+    """The env step (0 = the start) at whose configuration each of the record's tangents
+    was taken: the steps the controller was not exploring, or None where their count
+    differs from the tangents'."""
+    count = len(record["tangents"]["exact"])
+    steps = [i for i, phase in enumerate(record.get("phases", [])) if phase != "explore"]
+    return np.array(steps) if len(steps) == count else None
+
+
+def _shade_exploration(axis: plt.Axes, record: dict[str, Any], label: bool) -> None:
+    exploring = [i for i, phase in enumerate(record.get("phases", [])) if phase == "explore"]
+    for index, step in enumerate(exploring):
+        axis.axvspan(
+            step - 0.5,
+            step + 0.5,
+            color="C1",
+            alpha=0.15,
+            lw=0,
+            label="exploration" if label and index == 0 else None,
+        )
+
+
+def _step_axis(axis: plt.Axes, record: dict[str, Any]) -> None:
+    """The episode's env steps, 0 to the last, as the x axis (shared by the demo's plots)."""
+    axis.set_xlim(-0.5, len(record["errors_px"]) - 0.5)
+    axis.set_xlabel("iteration (env step)")
+
+
 def plot_tangents(record: dict[str, Any], path: Path, features: int = 3) -> None:
-    """The report's Figure 3.4: estimated and exact directional derivatives
-    dx1/du, dy1/du, dx2/du (px/rad) along one trajectory."""
+    """The report's Figure 3.4: estimated and exact directional derivatives J u (px/rad)
+    of the first ``features`` feature coordinates along one trajectory, u the step
+    direction dq/|dq|, against the env step (as ``plot_episode_error``)."""
     estimated = np.array(record["tangents"]["estimated"])
     exact = np.array(record["tangents"]["exact"])
-    names = ["dx1/du", "dy1/du", "dx2/du", "dy2/du"]
-    figure, axes = plt.subplots(1, features, figsize=(4.2 * features, 3.2), squeeze=False)
-    steps = np.arange(1, len(exact) + 1)
+    shown = min(features, exact.shape[1])
+    steps = tangent_steps(record)
+    figure, axes = plt.subplots(1, shown, figsize=(4.2 * shown, 3.4), squeeze=False)
     for index, axis in enumerate(axes[0]):
-        axis.plot(steps, exact[:, index], "k-", label="exact")
-        axis.plot(steps, estimated[:, index], "C0--", label="estimated")
-        axis.set_title(names[index])
-        axis.set_xlabel("servo iteration")
-        axis.set_ylabel("slope (px/rad)")
+        if steps is not None:
+            _shade_exploration(axis, record, label=index == 0)
+            axis.plot(steps, exact[:, index], "k.-", ms=3, label="exact")
+            axis.plot(steps, estimated[:, index], "C0.--", ms=3, label="estimated")
+            _step_axis(axis, record)
+        else:  # steps unknown: number the tangents
+            numbers = np.arange(1, len(exact) + 1)
+            axis.plot(numbers, exact[:, index], "k.-", ms=3, label="exact")
+            axis.plot(numbers, estimated[:, index], "C0.--", ms=3, label="estimated")
+            axis.set_xlabel("servo iteration")
+        axis.set_title(f"J u, coordinate {_coordinate_name(index)}", fontsize=9)
+        axis.set_ylabel("J u (px/rad)")
         axis.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=8)
-    figure.suptitle(f"{record['suite']}, {record['controller']}, seed {record['seed']}", fontsize=9)
+    figure.suptitle(
+        f"{record['suite']}, {record['controller']}, seed {record['seed']}\n"
+        "J u: the image velocity along the step direction u = dq/|dq|, estimated by the "
+        f"controller and exact; {shown} of the {exact.shape[1]} feature coordinates "
+        "(x1, y1, x2, ... : points 1, 2, ... in the image)",
+        fontsize=9,
+    )
     figure.tight_layout()
+    figure.legend(
+        *axes[0][0].get_legend_handles_labels(),
+        loc="upper left",
+        bbox_to_anchor=(1.0, 0.85),
+        fontsize=8,
+        frameon=False,
+    )
     save_figure(figure, path)
 
 
@@ -300,38 +461,30 @@ def plot_episode_error(record: dict[str, Any], path: Path) -> None:
     figure, axis = plt.subplots(figsize=(6.4, 3.6))
     errors = np.maximum(record["errors_px"], 1e-3)
     axis.semilogy(np.arange(len(errors)), errors, "C0.-", ms=3, label="RMS error")
-    exploring = [i for i, phase in enumerate(record.get("phases", [])) if phase == "explore"]
-    for index, step in enumerate(exploring):
-        axis.axvspan(
-            step,
-            step + 1,
-            color="C1",
-            alpha=0.15,
-            lw=0,
-            label="exploration" if index == 0 else None,
-        )
+    _shade_exploration(axis, record, label=True)
     for step, event in record.get("events", []):
         axis.axvline(step, color="C3", lw=0.8, ls=":")
         axis.annotate(event, (step, errors.max()), fontsize=7, rotation=90, va="top")
     threshold = record.get("env_kwargs", {}).get("success_px", 1.0)
     axis.axhline(threshold, color="gray", lw=0.8, ls="--", label="success threshold")
-    axis.set_xlabel("iteration (env steps)")
+    _step_axis(axis, record)
     axis.set_ylabel("RMS image error (px)")
     outcome = "solved" if record["success"] else f"failed ({record['failure']})"
     axis.set_title(
         f"{record['suite']}, {record['controller']}, seed {record['seed']}: {outcome}", fontsize=9
     )
     axis.grid(alpha=0.3)
-    axis.legend(fontsize=8)
+    axis.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
     figure.tight_layout()
     save_figure(figure, path)
 
 
 def save_figure(figure: plt.Figure, path: Path) -> None:
-    """Write ``figure`` as a PNG at ``path`` (whole or not at all) and close it."""
+    """Write ``figure`` as a PNG at ``path`` (whole or not at all, legends and captions
+    outside the axes included) and close it."""
     try:
         with atomic_path(path) as temporary:
-            figure.savefig(temporary, dpi=110)
+            figure.savefig(temporary, dpi=110, bbox_inches="tight", pad_inches=0.1)
     finally:
         plt.close(figure)
 
@@ -355,7 +508,7 @@ def write_report(records: list[dict[str, Any]], out_dir: Path) -> list[dict[str,
         REPORT_FILES
     )
     write_text_atomic(out_dir / summary_csv_name, summary_csv(rows))
-    write_text_atomic(out_dir / summary_md_name, summary_markdown(rows))
+    write_text_atomic(out_dir / summary_md_name, summary_document(records, rows))
     plot_error_vs_iteration(records, out_dir / errors_png)
     plot_success_vs_budget(records, out_dir / success_png)
     plot_success_vs_threshold(records, out_dir / threshold_png)

@@ -149,3 +149,14 @@ def test_video_help_says_the_shortest_video() -> None:
     for command in ("demo", "video"):
         text = " ".join(_help(command).split())
         assert f"lasts at least {MIN_SECONDS:g} s" in text, command
+
+
+def test_bench_records_the_workers_given(tmp_path) -> None:
+    import json
+
+    out = tmp_path / "run"
+    argv = ["bench", "--env", "pkm_gym/Puma560EyeToHand-v0", "--env-kwargs", '{"n_joints": 3}']
+    argv += ["--seeds", "0-1", "--controllers", "pkm", "--workers", "2", "--quiet"]
+    assert main([*argv, "--out", str(out)]) == 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["sessions"][-1]["workers"] == 2
