@@ -203,6 +203,67 @@ def _suites(args: argparse.Namespace, resume: Path | None) -> list:
     return [replace(suite, controllers=specs) for suite in suites]
 
 
+def _servo(args: argparse.Namespace) -> int:
+    from pkm_gym.benchmarks.report import summarise
+    from pkm_gym.benchmarks.suites import ad_hoc_suite
+    from pkm_gym.hardware.session import camera_session, dry_run_arm, simulated_session
+
+    if (args.camera is None) == (args.env is None):
+        raise ValueError("give --camera (a real camera with a dry-run arm) or --env (simulated)")
+    if args.steps < 1 or args.success_px <= 0:
+        raise ValueError("need --steps >= 1 and --success-px > 0")
+    if args.env is not None:
+        suite = ad_hoc_suite(args.env, args.env_kwargs or "", args.seeds or "0-9")
+        records = simulated_session(suite, args.controller, args.out, args.steps, not args.quiet)
+    else:
+        if args.goal is None:
+            raise ValueError("--camera needs --goal, an image of the markers at the goal")
+        arm = dry_run_arm(args.robot, args.joints, args.q, args.max_step)
+        record = camera_session(
+            args.controller,
+            args.camera,
+            args.goal,
+            arm,
+            args.markers,
+            args.out,
+            args.steps,
+            args.success_px,
+            args.window,
+        )
+        records = [record]
+        print(f"the dry-run arm was sent {len(arm.commands)} commands (rad, in the record)")
+    (row,) = summarise(records)
+    print(
+        f"{row['episodes']} episodes of {args.controller}: {row['success_rate']:.0%} solved; "
+        f"records in {args.out / 'episodes.jsonl'}"
+    )
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from pkm_gym.benchmarks.records import EPISODES, read_records
+    from pkm_gym.benchmarks.replay import replay_records
+
+    path = args.episodes / EPISODES if args.episodes.is_dir() else args.episodes
+    if not path.is_file():
+        raise ValueError(f"no episodes file at {path}")
+    records = read_records(path)[: args.limit]
+    replayed = differing = 0
+    for result in replay_records(records, args.controller):
+        if isinstance(result, str):
+            print(result)
+            continue
+        replayed += 1
+        differing += not result.same
+        first = "" if result.same else f", first differs at step {result.first_difference}"
+        print(
+            f"{result.suite} / seed {result.seed} / {result.controller}: "
+            f"{result.identical}/{result.steps} actions identical{first}"
+        )
+    print(f"{replayed} episodes replayed, {replayed - differing} with every action identical")
+    return 1 if differing and args.controller is None else 0
+
+
 def _bench_folder(args: argparse.Namespace, default: Path | None) -> tuple[Path, bool]:
     """The run folder and whether to resume it: ``--resume DIR``, or ``--out DIR`` (or
     the preferences' folder) with a bare ``--resume``."""
@@ -571,6 +632,68 @@ def build_parser() -> argparse.ArgumentParser:
     )
     figures.add_argument("--quick", action="store_true", help="coarse sampling (a smoke run)")
     figures.set_defaults(handler=_figures)
+
+    servo = commands.add_parser(
+        "servo",
+        help="a controller on a camera (or video, or image folder) with a dry-run arm, "
+        "features drawn over each frame; or, with --env, on an env's tasks through the "
+        "simulated arm and camera",
+    )
+    servo.add_argument("--camera", help="a camera index (0), a video file or a folder of images")
+    servo.add_argument(
+        "--goal", type=Path, help="with --camera: an image of the markers at the goal"
+    )
+    servo.add_argument(
+        "--arm",
+        choices=("dry-run",),
+        default="dry-run",
+        help="with --camera: dry-run logs each command and moves nothing",
+    )
+    servo.add_argument(
+        "--robot", choices=sorted(ROBOTS), default="puma560", help="dry-run arm's limits"
+    )
+    servo.add_argument("--joints", type=int, default=6, help="dry-run arm's controlled joints")
+    servo.add_argument(
+        "--q",
+        type=_parse_q,
+        default=None,
+        help="dry-run arm's joint angles, degrees, comma-separated (default: mid-range)",
+    )
+    servo.add_argument(
+        "--max-step", type=float, default=0.05, help="largest joint move per step, rad"
+    )
+    servo.add_argument(
+        "--markers", type=int, default=4, help="marker colours tracked with --camera"
+    )
+    servo.add_argument(
+        "--controller", default="pkm", help="controller spec, e.g. pkm[law=gradient]"
+    )
+    servo.add_argument("--steps", type=int, default=200, help="step budget of an episode")
+    servo.add_argument("--success-px", type=float, default=1.0, help="RMS error that ends it, px")
+    servo.add_argument(
+        "--window",
+        action="store_true",
+        help="show the frames in a window (needs a display and an OpenCV with a GUI); "
+        "otherwise they are written to OUT/frames",
+    )
+    servo.add_argument(
+        "--out", type=Path, required=True, help="folder for episodes.jsonl and frames"
+    )
+    servo.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_env_arguments(servo, seeds=True)
+    servo.set_defaults(handler=_servo)
+
+    replay = commands.add_parser(
+        "replay",
+        help="feed the logged measurements of episodes to a controller and compare its "
+        "actions with the logged ones",
+    )
+    replay.add_argument("episodes", type=Path, help="an episodes.jsonl (or its folder)")
+    replay.add_argument(
+        "--controller", default=None, help="controller spec (default: each episode's own)"
+    )
+    replay.add_argument("--limit", type=int, default=None, help="replay at most this many")
+    replay.set_defaults(handler=_replay)
     for command in commands.choices.values():
         command.add_argument("--debug", action="store_true", help="show an error's traceback")
     return parser

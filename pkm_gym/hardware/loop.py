@@ -1,7 +1,8 @@
 """The servo loop on hardware: a controller, an arm behind its limits and a feature
 source, run until the features reach the goal, a marker stays lost, or the step budget
 runs out; the episode's record is the benchmark harness's (``pkm-gym report`` reads it),
-with the same outcomes: success, ``features_lost``, ``timeout``."""
+with the same outcomes: success, ``features_lost``, ``timeout``, and ``source_ended``
+when a video or an image folder runs out of frames."""
 
 from __future__ import annotations
 
@@ -43,7 +44,8 @@ def servo(
     """Run ``controller`` on ``arm`` and ``source`` towards ``goal_px`` (2k,) px for at
     most ``budget`` steps. Success: every marker seen and the RMS error at most
     ``success_px`` px after a step; ``features_lost``: a marker unseen for more than
-    ``lost_steps`` frames. Every command goes through ``LimitedArm``. ``on_step(m,
+    ``lost_steps`` frames; ``source_ended``: no next frame (the last action, which
+    led to no measurement, is left out of the step log). Every command goes through ``LimitedArm``. ``on_step(m,
     reading, action)`` sees each measurement, its frame and the action taken on it
     (None for the last). Returns the harness's record fields (``episode.Episode``) with
     ``joint_limit_clips`` and ``refused_commands`` added."""
@@ -72,7 +74,13 @@ def servo(
         if on_step is not None:
             on_step(m, reading, action)
         path += float(np.linalg.norm(limited.command(action)))
-        reading = source.read()
+        try:
+            reading = source.read()
+        except EOFError:  # a video or an image folder ran out
+            failure = "source_ended"
+            log.actions.pop()  # it led to no measurement
+            move_seconds += time.perf_counter() - acted
+            break
         m = Measurement(reading.features_px, goal, reading.visible, limited.read_joints())
         act_seconds += acted - start
         move_seconds += time.perf_counter() - acted
@@ -84,9 +92,10 @@ def servo(
         if m.visible.all() and errors[-1] <= success_px:
             success = True
             break
-    log.measured(m)
-    if on_step is not None:
-        on_step(m, reading, None)
+    if failure != "source_ended":  # else m, already logged, is the last measurement
+        log.measured(m)
+        if on_step is not None:
+            on_step(m, reading, None)
     per_step = 1000.0 / max(len(phases), 1)
     return {
         "success": success,

@@ -1,0 +1,189 @@
+"""``pkm-gym servo``: the servo loop on a camera (or a video, or an image folder) with a
+dry-run arm, showing the live features over each frame, or on the simulated arm and
+camera of an env's seeded tasks; every episode streamed to ``episodes.jsonl``."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from pkm_gym import controllers
+from pkm_gym.benchmarks.episode import make_controller, parse_controller
+from pkm_gym.benchmarks.records import EPISODES, RecordWriter
+from pkm_gym.benchmarks.suites import Suite
+from pkm_gym.hardware.dry_run import DryRunArm
+from pkm_gym.hardware.loop import servo, servo_spec
+from pkm_gym.hardware.protocols import FeatureReading
+from pkm_gym.hardware.simulated import SimulatedScene
+from pkm_gym.hardware.sources import MarkerFeatures, detect_goal, open_frames, read_image
+from pkm_gym.measurement import Measurement, ServoSpec
+from pkm_gym.overlay import draw_features
+from pkm_gym.robots import get_robot
+
+#: Folder under ``--out`` that the overlaid frames go to where no window can open.
+FRAMES = "frames"
+WINDOW = "pkm-gym servo"
+
+
+def has_display() -> bool:
+    """Whether an OpenCV window can open: a display, and an OpenCV built with a GUI
+    (``opencv-python-headless`` has none)."""
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return False
+    return "GUI:                           NONE" not in cv2.getBuildInformation()
+
+
+def overlay(m: Measurement, reading: FeatureReading, action: np.ndarray | None, step: int):
+    """The frame with features (circles), goal (crosses), the error and the command."""
+    frame = reading.frame
+    if frame is None:
+        return None
+    canvas = draw_features(frame, m.features_px.reshape(-1, 2), m.goal_px.reshape(-1, 2))
+    hidden = int((~m.visible).sum())
+    text = f"step {step}" + (f", {hidden} hidden" if hidden else "")
+    if action is not None:
+        text += "  action " + " ".join(f"{a:+.2f}" for a in action)
+    cv2.putText(canvas, text, (8, 38), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1)
+    return canvas
+
+
+class FrameViewer:
+    """Shows each overlaid frame in a window where a display exists, else writes it to
+    ``folder`` as ``step_NNNN.png``."""
+
+    def __init__(self, folder: Path, window: bool) -> None:
+        self.folder, self.window, self.step = folder, window, 0
+        if not window:
+            folder.mkdir(parents=True, exist_ok=True)
+
+    def __call__(self, m: Measurement, reading: FeatureReading, action: np.ndarray | None):
+        canvas = overlay(m, reading, action, self.step)
+        self.step += 1
+        if canvas is None:
+            return
+        bgr = cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR)
+        if self.window:
+            cv2.imshow(WINDOW, bgr)
+            cv2.waitKey(1)
+        else:
+            cv2.imwrite(str(self.folder / f"step_{self.step - 1:04d}.png"), bgr)
+
+
+def dry_run_arm(robot: str, n_joints: int, q_deg: list[float] | None, max_step: float):
+    """A dry-run arm with ``robot``'s first ``n_joints`` joint limits (its DH table's
+    ranges), at ``q_deg`` (degrees; default: mid-range)."""
+    arm = get_robot(robot)
+    if not 1 <= n_joints <= arm.n_joints:
+        raise ValueError(f"--joints must be 1 to {arm.n_joints} for {robot}, got {n_joints}")
+    low, high = arm.q_min[:n_joints], arm.q_max[:n_joints]
+    q = (low + high) / 2 if q_deg is None else np.radians(np.asarray(q_deg, dtype=float))
+    if q.shape != low.shape:
+        raise ValueError(f"--q needs {n_joints} angles (degrees), got {len(q_deg or [])}")
+    return DryRunArm(q, low, high, max_step)
+
+
+def camera_session(
+    controller_spec: str,
+    source: str,
+    goal_image: Path,
+    arm: DryRunArm,
+    n_points: int,
+    out: Path,
+    steps: int,
+    success_px: float,
+    window: bool,
+) -> dict[str, Any]:
+    """One episode of ``controller_spec`` on the frames of ``source`` towards the markers
+    of ``goal_image``, the arm a dry run; the record is appended to ``out/episodes.jsonl``."""
+    name, params = parse_controller(controller_spec)
+    goal = detect_goal(read_image(goal_image), n_points)
+    frames = open_frames(source)
+    first = next(frames, None)
+    if first is None:
+        raise ValueError(f"{source!r} gave no frame")
+    height, width = first.shape[:2]
+
+    def chained():
+        yield first
+        yield from frames
+
+    camera = MarkerFeatures(chained(), n_points, (width, height))
+    controller = controllers.make(name, servo_spec(arm, camera), **params)
+    viewer = FrameViewer(out / FRAMES, window)
+    out.mkdir(parents=True, exist_ok=True)
+    record = servo(
+        controller, arm, camera, goal, budget=steps, success_px=success_px, on_step=viewer
+    )
+    record = {
+        "env": None,
+        "env_kwargs": {},
+        "suite": f"camera {source}",
+        "controller": controller_spec,
+        "seed": 0,
+    } | record
+    _append(out, [record])
+    return record
+
+
+def simulated_session(
+    suite: Suite,
+    controller_spec: str,
+    out: Path,
+    steps: int,
+    progress: bool = True,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """``controller_spec`` through the simulated hardware path (``SimulatedScene``) on
+    each seed of ``suite``'s env; records streamed to ``out/episodes.jsonl``."""
+    env = suite.make_env()
+    records = []
+    out.mkdir(parents=True, exist_ok=True)
+    with RecordWriter(out / EPISODES) as writer:
+        for seed in tqdm(suite.seeds, desc="servo", disable=not progress):
+            scene = SimulatedScene(env, seed)
+            controller = _controller(controller_spec, env, servo_spec(scene.arm, scene.camera))
+            record = servo(
+                controller,
+                scene.arm,
+                scene.camera,
+                scene.goal_px,
+                budget=steps,
+                success_px=env.unwrapped.success_px,
+            )
+            record = {
+                "env": suite.env_id,
+                "env_kwargs": suite.env_kwargs,
+                "suite": f"{suite.name} (hardware path)",
+                "controller": controller_spec,
+                "seed": seed,
+            } | record
+            writer.append(record)
+            records.append(record)
+            if on_record is not None:
+                on_record(record)
+    env.close()
+    return records
+
+
+def _controller(spec: str, env: gym.Env, hardware_spec: ServoSpec) -> controllers.Controller:
+    """The controller ``spec`` for the hardware path: from the spec, but a learned
+    policy (or a calibrated model) from the env it belongs to."""
+    name, params = parse_controller(spec)
+    if name in controllers.CONTROLLERS and controllers.CONTROLLERS[name].privileged:
+        raise ValueError(f"{name} reads the simulator's privileged info: not on hardware")
+    if name.startswith("sb3:") or name == "ibvs-calibrated":
+        return make_controller(spec, env)
+    return controllers.make(name, hardware_spec, **params)
+
+
+def _append(out: Path, records: list[dict[str, Any]]) -> None:
+    with RecordWriter(out / EPISODES) as writer:
+        for record in records:
+            writer.append(record)

@@ -1,0 +1,67 @@
+"""``pkm-gym servo`` on an image folder with a dry-run arm and on the simulated path, and
+``pkm-gym replay`` of what they wrote."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import pkm_gym  # noqa: F401  (registers the ids)
+from pkm_gym.cli import main
+from pkm_gym.hardware.simulated import SimulatedScene
+
+ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
+KWARGS = {"n_joints": 3, "start_within_rad": 1.0, "features": "image"}
+
+
+@pytest.fixture(scope="module")
+def camera_folder(tmp_path_factory):
+    """Six frames of a simulated arm moving, and the goal frame, as PNG files."""
+    folder = tmp_path_factory.mktemp("camera")
+    env = gym.make(ENV_ID, **KWARGS)
+    scene = SimulatedScene(env, 0)
+    for index in range(6):
+        frame = scene.camera.read().frame
+        cv2.imwrite(str(folder / f"f{index:03d}.png"), cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+        scene.arm.move_joints(np.full(3, 0.02))
+    goal = env.unwrapped.frames.feature_frame(env.unwrapped._goal_data)
+    cv2.imwrite(str(folder.parent / "goal.png"), cv2.cvtColor(goal, cv2.COLOR_RGB2BGR))
+    env.close()
+    return folder
+
+
+def test_servo_on_an_image_folder_logs_commands_frames_and_a_replayable_record(
+    camera_folder, tmp_path, capsys
+) -> None:
+    out = tmp_path / "run"
+    goal = camera_folder.parent / "goal.png"
+    argv = ["servo", "--camera", str(camera_folder), "--goal", str(goal), "--joints", "3"]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert "sent 6 commands" in capsys.readouterr().out
+    (record,) = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert record["failure"] == "source_ended" and record["iterations"] == 6
+    assert len(record["steps"]["actions"]) == 5  # the sixth led to no frame
+    assert len(list((out / "frames").glob("step_*.png"))) == 6
+    assert main(["replay", str(out)]) == 0
+    assert "5/5 actions identical" in capsys.readouterr().out
+
+
+def test_servo_through_the_simulated_path_and_its_usage_errors(tmp_path, capsys) -> None:
+    out = tmp_path / "sim"
+    argv = ["servo", "--env", ENV_ID, "--env-kwargs", json.dumps(KWARGS), "--seeds", "0-1"]
+    assert main([*argv, "--out", str(out), "--quiet"]) == 0
+    assert "2 episodes of pkm" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exit_info:
+        main(["servo", "--camera", "0", "--out", str(out)])
+    assert exit_info.value.code == 2
+    assert "--camera needs --goal" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["servo", "--camera", "0", "--env", ENV_ID, "--out", str(out)])
+    assert "give --camera" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["replay", str(out), "--controller", "ibvs-exact"])
+    assert "privileged info" in capsys.readouterr().err
