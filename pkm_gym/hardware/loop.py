@@ -45,10 +45,10 @@ def servo(
     most ``budget`` steps. Success: every marker seen and the RMS error at most
     ``success_px`` px after a step; ``features_lost``: a marker unseen for more than
     ``lost_steps`` frames; ``source_ended``: no next frame (the last action, which
-    led to no measurement, is left out of the step log). Every command goes through ``LimitedArm``. ``on_step(m,
-    reading, action)`` sees each measurement, its frame and the action taken on it
-    (None for the last). Returns the harness's record fields (``episode.Episode``) with
-    ``joint_limit_clips`` and ``refused_commands`` added."""
+    led to no measurement, is left out of the step log). Every command goes through
+    ``LimitedArm``. ``on_step(m, reading, action)`` sees each measurement, its frame
+    and the action taken on it (None for the last). Returns the harness's record
+    fields (``episode.Episode``) with ``joint_limit_clips`` and ``refused_commands``."""
     if budget < 1 or success_px <= 0 or lost_steps < 1:
         raise ValueError("need budget >= 1, success_px > 0 and lost_steps >= 1")
     limited, spec = LimitedArm(arm), controller.spec
