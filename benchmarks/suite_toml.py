@@ -17,6 +17,7 @@ from pkm_gym.benchmarks.suites import (
     format_seeds,
     parse_seeds,
     repeated_names,
+    unique_seeds,
 )
 
 if sys.version_info >= (3, 11):
@@ -85,7 +86,10 @@ def _seeds(value: Any, where: str) -> tuple[int, ...]:
         and value
         and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
     ):
-        return tuple(value)
+        try:
+            return unique_seeds(value, str(value))
+        except ValueError as error:
+            raise ValueError(f"{where}: {error}") from None
     raise ValueError(f'{where}: seeds are a range text like "0-99" or a list of integers')
 
 

@@ -75,6 +75,15 @@ def parse_seeds(text: str) -> tuple[int, ...]:
         raise ValueError(f"seeds must look like 0-99 or 1,5,9; got {text!r}") from error
     if not seeds or min(seeds) < 0:
         raise ValueError(f"seeds must be non-negative and non-empty; got {text!r}")
+    return unique_seeds(seeds, repr(text))
+
+
+def unique_seeds(seeds: list[int], given: str) -> tuple[int, ...]:
+    """``seeds`` as a tuple; ValueError naming a seed given twice (its episode would be
+    run and counted twice)."""
+    twice = sorted({seed for seed in seeds if seeds.count(seed) > 1})
+    if twice:
+        raise ValueError(f"seed {twice[0]} is given twice in {given}")
     return tuple(seeds)
 
 

@@ -152,3 +152,14 @@ def test_preferences_from_the_working_directory_or_a_file(tmp_path) -> None:
         load_preferences(other)
     with pytest.raises(ValueError, match="no such file"):
         load_preferences(Path(tmp_path / "missing.toml"))
+
+
+def test_a_seed_given_twice_is_refused_in_text_and_in_a_toml_list() -> None:
+    with pytest.raises(ValueError, match="seed 3 is given twice"):
+        parse_seeds("0-5,3")
+    text = (
+        'controllers = ["pkm"]\n[[suite]]\nname = "a"\nenv = "pkm_gym/Puma560EyeToHand-v0"\n'
+        "seeds = [1, 2, 1]\n"
+    )
+    with pytest.raises(ValueError, match="seed 1 is given twice"):
+        loads_suites(text)
