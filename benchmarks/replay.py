@@ -78,10 +78,13 @@ def replay_records(
     records: list[dict[str, Any]], spec: str | None = None
 ) -> Iterator[ReplayResult | str]:
     """Each record with a step log replayed (``replay_record``); a line saying why for
-    each record skipped."""
+    each record skipped (no step log, or a controller that reads privileged info)."""
     for record in records:
         key = f"{record.get('suite')} / {record.get('controller')} / seed {record.get('seed')}"
+        name = parse_controller(spec or record["controller"])[0]
         if not record.get("steps"):
             yield f"{key}: skipped, no step log"
-            continue
-        yield replay_record(record, spec)
+        elif name in controllers.CONTROLLERS and controllers.CONTROLLERS[name].privileged:
+            yield f"{key}: skipped, {name} reads privileged info that the log does not hold"
+        else:
+            yield replay_record(record, spec)

@@ -1,16 +1,43 @@
 """Each step of an episode as a record's ``steps`` entry: the servo spec, the goal, every
 measurement the controller saw and every action it gave, so that the episode can be fed
-to a controller again (``replay``). JSON lists of exact floats (Python's shortest
-round-trip form): px for features, rad for joint angles, actions in [-1, 1]; the
+to a controller again (``replay``). The per-step arrays are stored exactly and compactly
+(``pack``): features px and joint angles rad as float64, actions in [-1, 1] as float32,
 visibility masks only where some point was hidden."""
 
 from __future__ import annotations
 
+import base64
+import zlib
 from typing import Any
 
 import numpy as np
 
 from pkm_gym.measurement import Measurement, ServoSpec
+
+#: The dtypes a packed array may have (little-endian, named as numpy names them).
+PACKED_DTYPES = ("<f8", "<f4", "|b1")
+
+
+def pack(array: np.ndarray, dtype: str) -> dict[str, Any]:
+    """``array`` as JSON values: its shape, dtype and its bytes (zlib, base64)."""
+    data = np.ascontiguousarray(array, dtype=np.dtype(dtype))
+    return {
+        "shape": list(data.shape),
+        "dtype": dtype,
+        "zlib_b64": base64.b64encode(zlib.compress(data.tobytes(), 6)).decode("ascii"),
+    }
+
+
+def unpack(packed: dict[str, Any]) -> np.ndarray:
+    """The array ``pack`` wrote; ValueError for anything else."""
+    try:
+        dtype, shape = packed["dtype"], [int(n) for n in packed["shape"]]
+        if dtype not in PACKED_DTYPES:
+            raise ValueError(f"dtype {dtype!r} is not one of {PACKED_DTYPES}")
+        raw = zlib.decompress(base64.b64decode(packed["zlib_b64"], validate=True))
+        return np.frombuffer(raw, dtype=np.dtype(dtype)).reshape(shape)
+    except (KeyError, TypeError, ValueError, zlib.error) as error:
+        raise ValueError(f"not a packed array: {error}") from error
 
 
 class StepLog:
@@ -38,14 +65,16 @@ class StepLog:
 
     def to_record(self) -> dict[str, Any]:
         """The ``steps`` entry of an episode record."""
-        hidden = any(not all(mask) for mask in self.visible)
+        spec = self.spec
+        visible = np.array(self.visible, dtype=bool).reshape(-1, spec.n_points)
+        features = np.array(self.features).reshape(-1, spec.n_features)
         return {
-            "spec": self.spec.to_dict(),
+            "spec": spec.to_dict(),
             "goal_px": self.goal_px,
-            "features_px": self.features,
-            "q": self.q,
-            "visible": self.visible if hidden else None,
-            "actions": self.actions,
+            "features_px": pack(features, "<f8"),
+            "q": pack(np.array(self.q).reshape(-1, spec.n_joints), "<f8"),
+            "visible": None if visible.all() else pack(visible, "|b1"),
+            "actions": pack(np.array(self.actions).reshape(-1, spec.n_joints), "<f4"),
         }
 
 
@@ -54,9 +83,12 @@ def logged_measurements(steps: dict[str, Any]) -> tuple[ServoSpec, list[Measurem
     ValueError naming what is missing or inconsistent."""
     try:
         spec = ServoSpec.from_dict(steps["spec"])
-        goal, features, q = steps["goal_px"], steps["features_px"], steps["q"]
-        actions = np.asarray(steps["actions"], dtype=np.float32).reshape(-1, spec.n_joints)
-        visible = steps.get("visible") or [[True] * spec.n_points] * len(features)
+        goal, features, q = steps["goal_px"], unpack(steps["features_px"]), unpack(steps["q"])
+        actions = unpack(steps["actions"]).astype(np.float32)
+        hidden = steps.get("visible")
+        visible = (
+            np.ones((len(features), spec.n_points), bool) if hidden is None else unpack(hidden)
+        )
     except (KeyError, TypeError, ValueError) as error:
         raise ValueError(f"not a step log: {error}") from error
     if not len(features) == len(q) == len(visible) == len(actions) + 1:

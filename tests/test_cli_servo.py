@@ -44,7 +44,7 @@ def test_servo_on_an_image_folder_logs_commands_frames_and_a_replayable_record(
     assert "sent 6 commands" in capsys.readouterr().out
     (record,) = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     assert record["failure"] == "source_ended" and record["iterations"] == 6
-    assert len(record["steps"]["actions"]) == 5  # the sixth led to no frame
+    assert record["steps"]["actions"]["shape"] == [5, 3]  # the sixth led to no frame
     assert len(list((out / "frames").glob("step_*.png"))) == 6
     assert main(["replay", str(out)]) == 0
     assert "5/5 actions identical" in capsys.readouterr().out
@@ -62,6 +62,5 @@ def test_servo_through_the_simulated_path_and_its_usage_errors(tmp_path, capsys)
     with pytest.raises(SystemExit):
         main(["servo", "--camera", "0", "--env", ENV_ID, "--out", str(out)])
     assert "give --camera" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["replay", str(out), "--controller", "ibvs-exact"])
-    assert "privileged info" in capsys.readouterr().err
+    assert main(["replay", str(out), "--controller", "ibvs-exact"]) == 0
+    assert "skipped, ibvs-exact reads privileged info" in capsys.readouterr().out

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pkm_gym.benchmarks.episode import make_controller, run_episode
 from pkm_gym.benchmarks.replay import replay_record
-from pkm_gym.benchmarks.step_log import logged_measurements
+from pkm_gym.benchmarks.step_log import logged_measurements, pack, unpack
 
 import pkm_gym  # noqa: F401  (registers the ids)
 
@@ -60,6 +60,17 @@ def test_another_controller_replayed_on_the_log_differs_and_oracles_are_refused(
         replay_record(record, "ibvs-exact")
     with pytest.raises(ValueError, match="no step log"):
         replay_record({**record, "steps": None})
-    broken = {**record, "steps": {**record["steps"], "actions": record["steps"]["actions"][:-2]}}
+    actions = unpack(record["steps"]["actions"])
+    broken = {**record, "steps": {**record["steps"], "actions": pack(actions[:-2], "<f4")}}
     with pytest.raises(ValueError, match="one measurement more than actions"):
         replay_record(broken)
+    doctored = {**record, "steps": {**record["steps"], "q": {"dtype": "|O", "shape": [1]}}}
+    with pytest.raises(ValueError, match="not a packed array"):
+        replay_record(doctored)
+
+
+def test_packed_arrays_round_trip_exactly() -> None:
+    rng = np.random.default_rng(0)
+    for array, dtype in [(rng.normal(size=(7, 8)), "<f8"), (rng.random((3, 2)) > 0.5, "|b1")]:
+        back = unpack(pack(array, dtype))
+        assert back.dtype == np.dtype(dtype) and np.array_equal(back, array)
