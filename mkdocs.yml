@@ -46,6 +46,7 @@ nav:
   - Guides:
       - Reading a bench report: bench-report.md
       - Adding a robot: adding-a-robot.md
+      - A real arm and camera: hardware.md
       - Learned policies: learned.md
       - Design checks: design-checks.md
       - The report's figures: figures/figures.md
