@@ -132,6 +132,33 @@ class Measurement:
         object.__setattr__(self, "q", _vector("q", self.q, np.size(self.q)))
         object.__setattr__(self, "privileged", MappingProxyType(dict(self.privileged)))
 
+    @classmethod
+    def unchecked(
+        cls,
+        features_px: np.ndarray,
+        goal_px: np.ndarray,
+        visible: np.ndarray,
+        q: np.ndarray,
+        privileged: Mapping[str, Any],
+        image: np.ndarray | None = None,
+    ) -> Measurement:
+        """A measurement of arrays already of the right dtypes and shapes, and the
+        caller's to give away (an env's fresh output): not checked, not copied, made
+        read-only. The decoder of every env step uses it; anything else, the checked
+        constructor."""
+        m = object.__new__(cls)
+        for name, array in (
+            ("features_px", features_px),
+            ("goal_px", goal_px),
+            ("visible", visible),
+            ("q", q),
+        ):
+            array.setflags(write=False)
+            object.__setattr__(m, name, array)
+        object.__setattr__(m, "privileged", MappingProxyType(dict(privileged)))
+        object.__setattr__(m, "image", image)
+        return m
+
     @property
     def visible_rows(self) -> np.ndarray | None:
         """(2k,) mask of the feature entries measured now, or None when all are."""

@@ -30,14 +30,10 @@ def measurement_from(
     q_norm = np.asarray(observation[n_features : n_features + spec.n_joints], float)
     q = spec.q_low + (q_norm + 1.0) * (spec.q_high - spec.q_low) / 2.0
     privileged = {key: value for key, value in info.items() if key.startswith(PRIVILEGED_PREFIX)}
-    return Measurement(
-        features_px=info["features_px"],
-        goal_px=info["goal_px"],
-        visible=np.asarray(observation[n_features + spec.n_joints :]) > 0.5,
-        q=q,
-        privileged=privileged,
-        image=obs.get("image"),
-    )
+    features = np.array(info["features_px"], dtype=float).reshape(n_features)  # copies:
+    goal = np.array(info["goal_px"], dtype=float).reshape(n_features)  # the info may change
+    visible = observation[n_features + spec.n_joints :] > 0.5
+    return Measurement.unchecked(features, goal, visible, q, privileged, obs.get("image"))
 
 
 def observation_from(spec: ServoSpec, measurement: Measurement) -> dict[str, np.ndarray]:
