@@ -101,8 +101,9 @@ def test_interrupted_runs_resume_to_the_clean_records(tmp_path, clean) -> None:
     assert f"resume with: pkm-gym bench --resume {folder}" in _log(folder)
     finished = read_records(folder / EPISODES)
     assert 15 <= len(finished) < PLANNED
-    rows = (folder / "summary.md").read_text()  # the summary of what finished
-    assert sum(int(line.split("|")[3]) for line in rows.splitlines()[2:]) == len(finished)
+    text = (folder / "summary.md").read_text()  # the summary of what finished
+    rows = [line for line in text.splitlines() if line.startswith("|")][2:]  # the table's
+    assert sum(int(line.split("|")[3]) for line in rows) == len(finished)
 
     second = _start(folder, "--resume", str(folder))
     assert _stop(second, folder, len(finished) + 15, signal.SIGTERM) == 128 + signal.SIGTERM
