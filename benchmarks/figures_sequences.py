@@ -95,7 +95,7 @@ def _plot_strips(sequences: list[Sequence], path: Path) -> None:
         row[0].set_ylabel(f"sequence {number}\nseed {sequence.seed}")
     figure.suptitle(
         "Figure 3.3: two 6-DOF PUMA 560 positioning tasks, same fixed camera, "
-        f"{CONTROLLER} controller. Gray: the arm at the goal; circles: features; crosses: "
+        f"{CONTROLLER} controller. Blue: the arm at the goal; circles: features; crosses: "
         "goal features; titles: env step and RMS image error",
         fontsize=9,
     )

@@ -3,6 +3,7 @@ record; a runner keeps one env per suite and one controller per suite and spec."
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -23,10 +24,16 @@ def plan_jobs(suites: list[Suite]) -> list[Job]:
 
 
 def header(suite: Suite, spec: str, seed: int) -> dict[str, Any]:
-    """The key fields of a record: env, kwargs, suite name, controller spec, seed."""
+    """The key fields of a record: env, kwargs, suite name, controller spec, seed. An
+    infinite kwarg (``start_within_rad = inf`` in TOML, the whole joint ranges) is written
+    as null, which means the same in Python and keeps the file strict JSON."""
+    kwargs = {
+        key: None if isinstance(value, float) and math.isinf(value) else value
+        for key, value in suite.env_kwargs.items()
+    }
     return {
         "env": suite.env_id,
-        "env_kwargs": suite.env_kwargs,
+        "env_kwargs": kwargs,
         "suite": suite.name,
         "controller": spec,
         "seed": seed,

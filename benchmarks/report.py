@@ -38,6 +38,9 @@ COLUMNS = [
     "median_joint_path_rad",
     "median_jacobian_cosine",
     "wall_ms_per_step",
+    "act_ms_per_step",
+    "env_ms_per_step",
+    "privileged_ms_per_step",
     "failures",
 ]
 
@@ -53,8 +56,8 @@ def _statistic(
     reduce: Callable[[list[float]], Any], episodes: list[dict[str, Any]], key: str
 ) -> float | None:
     """``reduce`` over the episodes' ``key``, those without one (a crashed worker's)
-    left out; None if none has one."""
-    values = [e[key] for e in episodes if e[key] is not None]
+    left out (and records older than the key); None if none has one."""
+    values = [e[key] for e in episodes if e.get(key) is not None]
     return float(reduce(values)) if values else None
 
 
@@ -104,10 +107,23 @@ def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "median_joint_path_rad": _statistic(np.median, episodes, "joint_path_rad"),
                 "median_jacobian_cosine": float(np.median(cosines)) if cosines else None,
                 "wall_ms_per_step": _statistic(np.mean, episodes, "wall_ms_per_step"),
+                "act_ms_per_step": _statistic(np.mean, episodes, "act_ms_per_step"),
+                "env_ms_per_step": _env_ms(episodes),
+                "privileged_ms_per_step": _statistic(np.mean, episodes, "privileged_ms_per_step"),
                 "failures": ", ".join(f"{k} {v}" for k, v in sorted(failures.items())),
             }
         )
     return rows
+
+
+def _env_ms(episodes: list[dict[str, Any]]) -> float | None:
+    """Mean env step time per step less the privileged analysis in it, ms."""
+    steps = [
+        e["env_ms_per_step"] - (e.get("privileged_ms_per_step") or 0.0)
+        for e in episodes
+        if e.get("env_ms_per_step") is not None
+    ]
+    return float(np.mean(steps)) if steps else None
 
 
 def _cell(value: Any, key: str) -> str:
@@ -150,6 +166,13 @@ COLUMN_MEANINGS = (
         "times the step direction u = dq/|dq| (- for controllers without an estimate)",
     ),
     ("ms/step", "mean wall time per step, the controller's and the env's, ms"),
+    ("act ms", "of which the controller's act, ms"),
+    ("env ms", "of which the env's step, less its privileged analysis, ms"),
+    (
+        "privileged ms",
+        "of which the env's privileged analysis (the exact Jacobian and pose error the "
+        "harness asks for, and the oracles read), ms",
+    ),
     ("failures", "why the others ended, with counts (timeout: the step limit)"),
 )
 
@@ -170,6 +193,9 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
         "median path rad",
         "median cos(J u)",
         "ms/step",
+        "act ms",
+        "env ms",
+        "privileged ms",
         "failures",
     ]
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]

@@ -67,3 +67,40 @@ def test_summary_carries_the_columns(tmp_path: Path) -> None:
     path = tmp_path / "threshold.png"
     plot_success_vs_threshold(records, path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_timing_split_columns_and_records_older_than_them() -> None:
+    timed = [
+        _record([5.0, 0.5])
+        | {
+            "wall_ms_per_step": 3.0,
+            "act_ms_per_step": 1.0,
+            "env_ms_per_step": 2.0,
+            "privileged_ms_per_step": 1.5,
+        },
+        _record([5.0, 0.5])
+        | {
+            "wall_ms_per_step": 5.0,
+            "act_ms_per_step": 3.0,
+            "env_ms_per_step": 2.0,
+            "privileged_ms_per_step": 0.5,
+        },
+    ]
+    (row,) = summarise(timed + [_record([5.0, 0.5])])  # the last: an older record
+    assert row["act_ms_per_step"] == 2.0
+    assert row["env_ms_per_step"] == 1.0  # the env's step less its privileged analysis
+    assert row["privileged_ms_per_step"] == 1.0
+    assert "| privileged ms |" in summary_markdown([row]).splitlines()[0] + " |"
+
+
+def test_an_infinite_start_radius_is_written_as_null() -> None:
+    import json
+
+    from pkm_gym.benchmarks.jobs import header
+    from pkm_gym.benchmarks.suites import Suite
+
+    suite = Suite(
+        "s", "pkm_gym/Puma560EyeToHand-v0", {"start_within_rad": float("inf")}, (0,), ("pkm",)
+    )
+    text = json.dumps(header(suite, "pkm", 0), allow_nan=False)
+    assert json.loads(text)["env_kwargs"] == {"start_within_rad": None}

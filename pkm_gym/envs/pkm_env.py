@@ -338,7 +338,7 @@ class PKMEnv(gym.Env, EzPickle):
 
     # ----- rendering -------------------------------------------------------------------
     def render(self) -> np.ndarray | None:
-        """RGB frame from the task camera (or ``render_camera="scene"``) with the gray
+        """RGB frame from the task camera (or ``render_camera="scene"``) with the blue
         goal ghost and, with ``render_overlay``, current (circles) and goal (crosses)
         features."""
         if self.render_mode is None:

@@ -44,7 +44,7 @@ class SceneRenderer:
         features_px: np.ndarray | None,
         goal_px: np.ndarray | None,
     ) -> np.ndarray:
-        """RGB frame from the task camera (or the scene camera) with the gray goal ghost
+        """RGB frame from the task camera (or the scene camera) with the blue goal ghost
         and, given pixel features (k, 2), current (circles) and goal (crosses) features."""
         renderer = self._get()
         set_render_quality(self.model, video=True)
