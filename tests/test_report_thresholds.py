@@ -99,8 +99,6 @@ def test_an_infinite_start_radius_is_written_as_null() -> None:
     from pkm_gym.benchmarks.jobs import header
     from pkm_gym.benchmarks.suites import Suite
 
-    suite = Suite(
-        "s", "pkm_gym/Puma560EyeToHand-v0", {"start_within_rad": float("inf")}, (0,), ("pkm",)
-    )
+    suite = Suite("pkm_gym/Puma560EyeToHand-v0", {"start_within_rad": float("inf")}, (0,))
     text = json.dumps(header(suite, "pkm", 0), allow_nan=False)
     assert json.loads(text)["env_kwargs"] == {"start_within_rad": None}
