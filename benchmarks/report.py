@@ -324,7 +324,7 @@ def plot_error_vs_iteration(records: list[dict[str, Any]], path: Path) -> None:
         )
         low, mid, high = np.percentile(np.maximum(padded, 1e-3), [25, 50, 75], axis=0)
         steps = np.arange(length)
-        axis.plot(steps, mid, color=colour, lw=width, label=name)
+        axis.plot(steps, mid, color=colour, lw=width, label=name, zorder=2 + width)
         axis.fill_between(steps, low, high, color=colour, alpha=0.2)
 
     def finish(axis: plt.Axes, suite: str) -> None:
@@ -361,7 +361,7 @@ def plot_success_vs_budget(records: list[dict[str, Any]], path: Path) -> None:
         budgets = np.arange(0, _longest(records, episodes[0]["suite"]) + 1)
         solved = np.array([e["iterations"] if e["success"] else np.inf for e in episodes])
         rate = [(solved <= b).mean() for b in budgets]
-        axis.step(budgets, rate, where="post", color=colour, lw=width, label=name)
+        axis.step(budgets, rate, where="post", color=colour, lw=width, label=name, zorder=2 + width)
 
     def finish(axis: plt.Axes, suite: str) -> None:
         axis.set_ylim(0, 1.02)
@@ -383,7 +383,9 @@ def plot_success_vs_threshold(records: list[dict[str, Any]], path: Path) -> None
     ) -> None:
         finals = np.array([f for f in map(_final_px, episodes) if f is not None], dtype=float)
         rate = [(finals <= t).sum() / len(episodes) for t in thresholds]
-        axis.step(thresholds, rate, where="post", color=colour, lw=width, label=name)
+        axis.step(
+            thresholds, rate, where="post", color=colour, lw=width, label=name, zorder=2 + width
+        )
 
     def finish(axis: plt.Axes, suite: str) -> None:
         axis.set_xscale("log")
