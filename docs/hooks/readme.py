@@ -8,6 +8,7 @@ import re
 import shutil
 from pathlib import Path
 
+from mkdocs.plugins import event_priority
 from mkdocs.structure.files import File
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -19,6 +20,7 @@ API_SOURCE = ROOT / "build" / "api-source"
 MAPPED = {"controllers": "controllers", "benchmarks": "benchmarks"}
 
 
+@event_priority(100)  # before mkdocstrings reads its paths, which must exist then
 def on_config(config):
     package = API_SOURCE / "pkm_gym"
     shutil.rmtree(API_SOURCE, ignore_errors=True)
