@@ -10,11 +10,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from pkm_gym.controllers.base import Controller, feature_vector, fit_to_step
+from pkm_gym.controllers.escapes import LimitSweep, pushing_out
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
 from pkm_gym.controllers.step_laws import gauss_newton_step, gradient_step, split_step
 
 LAWS = ("gauss-newton", "gradient")
+ESCAPES = ("boost", "sweep", "limits", "boost-sweep")
 KALMAN_FILTERS = {"decoupled": DecoupledFeatureJacobianFilter, "filterpy": FeatureJacobianFilter}
 
 
@@ -65,6 +67,17 @@ class PKMController(Controller):
         of the image (see ``Exploration``).
       boost_steps: full-length steps taken along ``_escape_direction`` once it fires
         (the gain is then unbounded: the step is the action bound).
+      escape: what a stall (``boost_after``) starts. ``"sweep"``: a
+        ``controllers.escapes.LimitSweep``, one joint driven at the action bound
+        through its free range (first a joint the descent pushes into a limit, away
+        from it; then the others, each way once per episode) while the other joints
+        keep descending, until the descent turns the sweep's way, the error drops, the
+        joint reaches its other limit, or a point would come near the image border.
+        ``"limits"``: a sweep only when the descent pushes a joint into a limit.
+        ``"boost-sweep"``: the boost at the first stall, sweeps at later ones.
+        ``"boost"``: the boost only. A stall with no sweep left to try boosts.
+      sweep_steps: the most steps of one sweep (each moves the swept joint by the
+        action bound, rad).
 
     Hidden features (the env's ``on_lost="continue"``): the filter corrects only the
     rows measured and predicts the others, and steps and the stall test take the hidden
@@ -97,6 +110,8 @@ class PKMController(Controller):
         keep_in_view: bool = True,
         kalman: str = "decoupled",
         explore_progress: bool = True,
+        escape: str = "sweep",
+        sweep_steps: int = 60,
     ) -> None:
         super().__init__(env)
         if law not in LAWS:
@@ -107,7 +122,17 @@ class PKMController(Controller):
             raise ValueError("the arm/wrist split needs 6 joints")
         if gain <= 0 or damping < 0 or boost_after < 2 or boost_steps < 0:
             raise ValueError("need gain > 0, damping >= 0, boost_after >= 2, boost_steps >= 0")
+        if escape not in ESCAPES:
+            raise ValueError(f"escape must be one of {ESCAPES}, got {escape!r}")
         self.law = law
+        self.escape = escape
+        self.sweep = LimitSweep(
+            self._q_low,
+            self._q_high,
+            self.max_step,
+            max_steps=sweep_steps,
+            image_size=tuple(env.unwrapped.image_size) if keep_in_view else None,
+        )
         self.nominal_gain = float(gain)
         self.gain = self.nominal_gain
         self.damping = float(damping)
@@ -154,6 +179,8 @@ class PKMController(Controller):
         self._costs: list[float] = []
         self._path: list[np.ndarray] = []
         self._boost_left = 0
+        self.sweep.reset()
+        self._boosted = False
         self.gain = self.nominal_gain
         self.phase = "explore"
         self._unmeasured = np.zeros(len(feature_vector(info)), dtype=bool)
@@ -201,7 +228,18 @@ class PKMController(Controller):
         self._path.append(q)
         known = ~self._unmeasured if self._unmeasured.any() else None
         step = self.limited_step(self._law_step, self.jacobian_estimate, error, q, known)
+        swept = self._sweep_step(q, s, error, known)
+        if swept is not None:
+            self.phase = "sweep"
+            self.gain = self.nominal_gain
+            return self.to_action(fit_to_step(swept, self.max_step))
         if self._boost_left == 0 and self._stalled():
+            if self._start_sweep(q, error, known, cost):
+                self._costs, self._path = [], []
+                self.phase = "sweep"
+                swept = self._sweep_step(q, s, error, known)
+                if swept is not None:
+                    return self.to_action(fit_to_step(swept, self.max_step))
             self.log("local minimum: gain boost")
             self._boost_left = self.boost_steps
             self._boost_direction = self._escape_direction()
@@ -215,6 +253,45 @@ class PKMController(Controller):
             self.phase = "servo"
             self.gain = self.nominal_gain
         return self.to_action(fit_to_step(step, self.max_step))
+
+    def _rows(self, error: np.ndarray, known: np.ndarray | None):
+        jacobian = self.jacobian_estimate
+        return (jacobian, error) if known is None else (jacobian[known], error[known])
+
+    def _start_sweep(
+        self, q: np.ndarray, error: np.ndarray, known: np.ndarray | None, cost: float
+    ) -> bool:
+        """At a stall: begin a ``LimitSweep`` when ``escape`` asks for one ("limits":
+        only when the unconstrained step is blocked by a limit); False to boost."""
+        if self.escape == "boost":
+            return False
+        if self.escape == "boost-sweep" and not self._boosted:
+            self._boosted = True
+            return False
+        jacobian, error = self._rows(error, known)
+        descent = self._law_step(jacobian, error)
+        if (
+            self.escape == "limits"
+            and not pushing_out(descent, q, self._q_low, self._q_high, self.sweep.tolerance).any()
+        ):
+            return False
+        if not self.sweep.start(q, descent, cost):
+            return False
+        self.log(f"local minimum: sweep joint {self.sweep.active[0]} {self.sweep.active[1]:+.0f}")
+        return True
+
+    def _sweep_step(
+        self, q: np.ndarray, s: np.ndarray, error: np.ndarray, known: np.ndarray | None
+    ) -> np.ndarray | None:
+        """The running sweep's step (rad), or None when none runs (or it just ended)."""
+        if self.sweep.active is None:
+            return None
+        jacobian, error = self._rows(error, known)
+        features = s if known is None else s[known]
+        step = self.sweep.step(q, jacobian, error, self._law_step, features)
+        if step is None:
+            self._costs, self._path = [], []
+        return step
 
     def _escape_direction(self) -> np.ndarray:
         """Unit (max-norm) joint direction of a boost: the estimated Jacobian's weakest
