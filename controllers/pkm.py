@@ -228,18 +228,16 @@ class PKMController(Controller):
         self._path.append(q)
         known = ~self._unmeasured if self._unmeasured.any() else None
         step = self.limited_step(self._law_step, self.jacobian_estimate, error, q, known)
-        swept = self._sweep_step(q, s, error, known)
-        if swept is not None:
-            self.phase = "sweep"
-            self.gain = self.nominal_gain
-            return self.to_action(fit_to_step(swept, self.max_step))
+        if self.sweep.active is not None:
+            swept = self._sweep_step(q, s, error, known)
+            if swept is not None:
+                return self.to_action(fit_to_step(swept, self.max_step))
+            self._costs, self._path = [], []  # the sweep ended: a fresh stall test
         if self._boost_left == 0 and self._stalled():
-            if self._start_sweep(q, error, known, cost):
+            swept = self._start_sweep(q, s, error, known, cost)
+            if swept is not None:
                 self._costs, self._path = [], []
-                self.phase = "sweep"
-                swept = self._sweep_step(q, s, error, known)
-                if swept is not None:
-                    return self.to_action(fit_to_step(swept, self.max_step))
+                return self.to_action(fit_to_step(swept, self.max_step))
             self.log("local minimum: gain boost")
             self._boost_left = self.boost_steps
             self._boost_direction = self._escape_direction()
@@ -259,38 +257,44 @@ class PKMController(Controller):
         return (jacobian, error) if known is None else (jacobian[known], error[known])
 
     def _start_sweep(
-        self, q: np.ndarray, error: np.ndarray, known: np.ndarray | None, cost: float
-    ) -> bool:
+        self,
+        q: np.ndarray,
+        s: np.ndarray,
+        error: np.ndarray,
+        known: np.ndarray | None,
+        cost: float,
+    ) -> np.ndarray | None:
         """At a stall: begin a ``LimitSweep`` when ``escape`` asks for one ("limits":
-        only when the unconstrained step is blocked by a limit); False to boost."""
+        only when the unconstrained step is blocked by a limit) and return its first
+        step (rad); None to boost instead."""
         if self.escape == "boost":
-            return False
+            return None
         if self.escape == "boost-sweep" and not self._boosted:
             self._boosted = True
-            return False
-        jacobian, error = self._rows(error, known)
-        descent = self._law_step(jacobian, error)
-        if (
-            self.escape == "limits"
-            and not pushing_out(descent, q, self._q_low, self._q_high, self.sweep.tolerance).any()
-        ):
-            return False
+            return None
+        jacobian, rows_error = self._rows(error, known)
+        descent = self._law_step(jacobian, rows_error)
+        tolerance = self.sweep.tolerance
+        blocked = pushing_out(descent, q, self._q_low, self._q_high, tolerance)
+        if self.escape == "limits" and not blocked.any():
+            return None
         if not self.sweep.start(q, descent, cost):
-            return False
-        self.log(f"local minimum: sweep joint {self.sweep.active[0]} {self.sweep.active[1]:+.0f}")
-        return True
+            return None
+        joint, direction = self.sweep.active
+        self.log(f"local minimum: sweep joint {joint} {direction:+.0f}")
+        return self._sweep_step(q, s, error, known)
 
     def _sweep_step(
         self, q: np.ndarray, s: np.ndarray, error: np.ndarray, known: np.ndarray | None
     ) -> np.ndarray | None:
-        """The running sweep's step (rad), or None when none runs (or it just ended)."""
+        """The running sweep's step (rad), or None when it ended (or none runs)."""
         if self.sweep.active is None:
             return None
         jacobian, error = self._rows(error, known)
         features = s if known is None else s[known]
         step = self.sweep.step(q, jacobian, error, self._law_step, features)
-        if step is None:
-            self._costs, self._path = [], []
+        if step is not None:
+            self.phase, self.gain = "sweep", self.nominal_gain
         return step
 
     def _escape_direction(self) -> np.ndarray:
