@@ -13,9 +13,16 @@ from pkm_gym.controllers.base import Controller, feature_vector, fit_to_step
 from pkm_gym.controllers.escapes import LimitSweep, pushing_out
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
-from pkm_gym.controllers.step_laws import gauss_newton_step, gradient_step, split_step
+from pkm_gym.controllers.step_laws import (
+    boxed_step,
+    gauss_newton_step,
+    gradient_step,
+    split_step,
+)
+from pkm_gym.controllers.view_keeping import border_distance
 
 LAWS = ("gauss-newton", "gradient")
+BORDER_PX = 20.0  # px: how near the image border a box step may bring a point
 ESCAPES = ("boost", "sweep", "limits", "boost-sweep")
 KALMAN_FILTERS = {"decoupled": DecoupledFeatureJacobianFilter, "filterpy": FeatureJacobianFilter}
 
@@ -78,6 +85,9 @@ class PKMController(Controller):
         ``"boost"``: the boost only. A stall with no sweep left to try boosts.
       sweep_steps: the most steps of one sweep (each moves the swept joint by the
         action bound, rad).
+      box_step: solve the servo step within the action bound (``boxed_step``: joints
+        that would exceed it are held at the bound and the others solved again)
+        instead of scaling the law's whole step down into it. Not with ``split``.
 
     Hidden features (the env's ``on_lost="continue"``): the filter corrects only the
     rows measured and predicts the others, and steps and the stall test take the hidden
@@ -95,10 +105,10 @@ class PKMController(Controller):
         env: gym.Env,
         law: str = "gauss-newton",
         gain: float = 1.0,
-        damping: float = 10.0,
+        damping: float = 5.0,
         split: bool | str = "auto",
         alpha: float = 0.01,
-        beta: float = 1000.0,
+        beta: float = 30.0,
         beta_s: float | None = 0.0,
         jacobian_variance: float = 1000.0,
         explore_step: float | None = None,
@@ -112,6 +122,7 @@ class PKMController(Controller):
         explore_progress: bool = True,
         escape: str = "sweep",
         sweep_steps: int = 60,
+        box_step: bool = True,
     ) -> None:
         super().__init__(env)
         if law not in LAWS:
@@ -125,6 +136,7 @@ class PKMController(Controller):
         if escape not in ESCAPES:
             raise ValueError(f"escape must be one of {ESCAPES}, got {escape!r}")
         self.law = law
+        self.box_step = bool(box_step)
         self.escape = escape
         self.sweep = LimitSweep(
             self._q_low,
@@ -144,6 +156,7 @@ class PKMController(Controller):
         self.explore_progress = bool(explore_progress)
         self.boost_after, self.boost_steps = int(boost_after), int(boost_steps)
         self.jacobian_variance = float(jacobian_variance)
+        self._image_size = tuple(env.unwrapped.image_size) if keep_in_view else None
         self.exploration = Exploration(
             self._q_low,
             self._q_high,
@@ -158,13 +171,17 @@ class PKMController(Controller):
         self.filter = KALMAN_FILTERS[kalman](n_features, self.n_joints, alpha, beta, beta_s)
 
     # ----- steps ------------------------------------------------------------------------
-    def _law_step(self, jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
+    def _law_step(
+        self, jacobian: np.ndarray, error: np.ndarray, box: bool | None = None
+    ) -> np.ndarray:
         if self.law == "gradient":
             law = partial(gradient_step, gain=self.nominal_gain)
         else:
             law = partial(gauss_newton_step, gain=self.nominal_gain, damping=self.damping)
         if self.split:
             return split_step(jacobian, error, law)
+        if self.box_step if box is None else box:
+            return boxed_step(law, jacobian, error, self.max_step)
         return law(jacobian, error)
 
     def _start_exploring(self, s: np.ndarray, q: np.ndarray, rows: np.ndarray | None):
@@ -227,7 +244,7 @@ class PKMController(Controller):
         self._costs.append(cost)
         self._path.append(q)
         known = ~self._unmeasured if self._unmeasured.any() else None
-        step = self.limited_step(self._law_step, self.jacobian_estimate, error, q, known)
+        step = self._servo_step(s, error, q, known)
         if self.sweep.active is not None:
             swept = self._sweep_step(q, s, error, known)
             if swept is not None:
@@ -251,6 +268,24 @@ class PKMController(Controller):
             self.phase = "servo"
             self.gain = self.nominal_gain
         return self.to_action(fit_to_step(step, self.max_step))
+
+    def _servo_step(
+        self, s: np.ndarray, error: np.ndarray, q: np.ndarray, known: np.ndarray | None
+    ) -> np.ndarray:
+        """The law's step (rad) within the joint limits. A box step (``box_step``) that
+        would bring a point nearer the image border than ``BORDER_PX`` (and nearer
+        than it is) is replaced by the scaled step, whose image path is the straight
+        line the linear model predicts."""
+        jacobian = self.jacobian_estimate
+        step = self.limited_step(self._law_step, jacobian, error, q, known)
+        if not self.box_step or self._image_size is None:
+            return step
+        now = np.min(border_distance(s, self._image_size))
+        predicted = s + jacobian @ fit_to_step(step, self.max_step)
+        after = np.min(border_distance(predicted, self._image_size))
+        if after >= min(BORDER_PX, now):
+            return step
+        return self.limited_step(partial(self._law_step, box=False), jacobian, error, q, known)
 
     def _rows(self, error: np.ndarray, known: np.ndarray | None):
         jacobian = self.jacobian_estimate

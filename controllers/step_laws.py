@@ -66,3 +66,28 @@ def split_step(
     centre = centring_operator(len(error) // 2)
     dq[wrist] = law(centre @ jacobian[:, wrist], centre @ remaining)
     return dq
+
+
+def boxed_step(law, jacobian: np.ndarray, error: np.ndarray, bound: float) -> np.ndarray:
+    """``law(J, e)`` (a joint step, rad) solved within the box |dq_i| <= ``bound`` (rad,
+    the action bound) rather than scaled down into it. While some joint exceeds the
+    bound, the one that exceeds it most is fixed at +-``bound`` and ``law`` is solved
+    again for the others on the error that the fixed joints leave (a greedy active set).
+    A step already inside the box is returned as it is. Scaling keeps the direction,
+    so the joint with the largest step sets the pace of all the others; here each
+    joint left free takes the step that best uses the remaining room, so a step at the
+    bound removes more of the error."""
+    n = jacobian.shape[1]
+    free = np.ones(n, dtype=bool)
+    step = np.zeros(n)
+    while True:
+        trial = step.copy()
+        if free.any():
+            rest = error - jacobian[:, ~free] @ step[~free]
+            trial[free] = law(jacobian[:, free], rest)
+        over = np.where(free, np.abs(trial), 0.0)
+        worst = int(np.argmax(over))
+        if over[worst] <= bound * (1.0 + 1e-9) or not np.isfinite(over[worst]):
+            return trial
+        step[worst] = np.sign(trial[worst]) * bound
+        free[worst] = False

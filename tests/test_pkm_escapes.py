@@ -1,6 +1,6 @@
 """PKM escapes that respect the joint limits (``controllers.escapes.LimitSweep``): the
 sweep never commands a joint past a limit, it leaves a minimum that a limit holds on a
-crafted two-basin map, and in the PKM it solves the report's 2-DOF limit trap."""
+crafted two-basin map, and in the PKM it solves a 2-DOF task that the boost does not."""
 
 from __future__ import annotations
 
@@ -93,17 +93,16 @@ def test_sweep_stops_before_features_leave_the_image() -> None:
     assert sweep.active is None
 
 
-# The report's 2-DOF fixed-camera example, the trap of tests/test_controllers.py: from
-# this start the report's exploration leaves the arm against the J2 limit short of the
-# goal.
-CREASE_GOAL = np.array([-0.509, 0.193])
-LIMIT_TRAP_START = np.array([0.158, 0.37])
+# A task of the suite "Puma560TwoDof 2j" (the report's 2-DOF example, start and goal
+# anywhere in the joint ranges): descent ends with J1 against its upper limit, the error
+# still ~100 px; the boost cannot leave, the sweep drives J1 back over the ridge.
+TWO_DOF_TRAP_SEED = 42
 
 
-def _run(env: gym.Env, controller, options) -> tuple[dict, list[tuple[str, np.ndarray]]]:
+def _run(env: gym.Env, controller, seed: int) -> tuple[dict, list[tuple[str, np.ndarray]]]:
     """Run to the end; the last info and, per step, the phase and the joint target the
     action commands (rad)."""
-    obs, info = env.reset(seed=0, options=options)
+    obs, info = env.reset(seed=seed)
     controller.reset(obs, info)
     targets = []
     while True:
@@ -116,15 +115,18 @@ def _run(env: gym.Env, controller, options) -> tuple[dict, list[tuple[str, np.nd
 
 
 def test_pkm_sweeps_out_of_the_limit_trap() -> None:
-    env = gym.make("pkm_gym/Puma560EyeToHand-v0", privileged_info=True, n_joints=2, n_markers=1)
-    options = {"q_init": LIMIT_TRAP_START, "q_goal": CREASE_GOAL}
-    pkm = controllers.make("pkm", env, explore_progress=False, escape="sweep")
-    info, targets = _run(env, pkm, options)
+    env = gym.make("pkm_gym/Puma560TwoDof-v0", privileged_info=True)
+    pkm = controllers.make("pkm", env)
+    info, targets = _run(env, pkm, TWO_DOF_TRAP_SEED)
     assert info["is_success"]
     assert any(event.startswith("local minimum: sweep") for _, event in pkm.events)
     during = [target for phase, target in targets if phase == "sweep"]
     low, high = pkm._q_low - 1e-9, pkm._q_high + 1e-9
     assert during and all(np.all(t >= low) and np.all(t <= high) for t in during)
+    boosting = controllers.make("pkm", env, escape="boost")
+    info, _ = _run(env, boosting, TWO_DOF_TRAP_SEED)
+    assert not info["is_success"]
+    assert any(event == "local minimum: gain boost" for _, event in boosting.events)
 
 
 def test_escape_is_checked() -> None:
