@@ -244,12 +244,12 @@ class PKMController(Controller):
         self._costs.append(cost)
         self._path.append(q)
         known = ~self._unmeasured if self._unmeasured.any() else None
-        step = self._servo_step(s, error, q, known)
         if self.sweep.active is not None:
             swept = self._sweep_step(q, s, error, known)
             if swept is not None:
                 return self.to_action(fit_to_step(swept, self.max_step))
             self._costs, self._path = [], []  # the sweep ended: a fresh stall test
+        step = self._servo_step(s, error, q, known)
         if self._boost_left == 0 and self._stalled():
             swept = self._start_sweep(q, s, error, known, cost)
             if swept is not None:
@@ -273,17 +273,19 @@ class PKMController(Controller):
         self, s: np.ndarray, error: np.ndarray, q: np.ndarray, known: np.ndarray | None
     ) -> np.ndarray:
         """The law's step (rad) within the joint limits. A box step (``box_step``) that
-        would bring a point nearer the image border than ``BORDER_PX`` (and nearer
-        than it is) is replaced by the scaled step, whose image path is the straight
-        line the linear model predicts."""
+        would bring a point within ``BORDER_PX`` plus the largest predicted point shift
+        (px) of the image border (or, already nearer, nearer than it is by that shift:
+        the estimate may be wrong by as much as the shift) is replaced by the scaled
+        step, whose image path is the straight line the linear model predicts."""
         jacobian = self.jacobian_estimate
         step = self.limited_step(self._law_step, jacobian, error, q, known)
         if not self.box_step or self._image_size is None:
             return step
         now = np.min(border_distance(s, self._image_size))
-        predicted = s + jacobian @ fit_to_step(step, self.max_step)
-        after = np.min(border_distance(predicted, self._image_size))
-        if after >= min(BORDER_PX, now):
+        shift = jacobian @ fit_to_step(step, self.max_step)
+        after = np.min(border_distance(s + shift, self._image_size))
+        largest_shift = float(np.max(np.linalg.norm(shift.reshape(-1, 2), axis=1)))
+        if after >= min(BORDER_PX, now) + largest_shift:
             return step
         return self.limited_step(partial(self._law_step, box=False), jacobian, error, q, known)
 

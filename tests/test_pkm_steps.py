@@ -5,9 +5,12 @@ from __future__ import annotations
 
 from functools import partial
 
+import gymnasium as gym
 import numpy as np
 from pkm_gym.controllers.base import fit_to_step
 from pkm_gym.controllers.step_laws import boxed_step, gauss_newton_step
+
+from pkm_gym import controllers
 
 LAW = partial(gauss_newton_step, damping=0.0)
 
@@ -41,3 +44,21 @@ def test_the_box_step_leaves_no_more_error_than_the_scaled_step() -> None:
         assert np.max(np.abs(step)) <= 0.05 * (1 + 1e-9)
         residual = np.linalg.norm(error - jacobian @ step)
         assert residual <= np.linalg.norm(error - jacobian @ scaled) + 1e-9
+
+
+def test_pkm_takes_the_scaled_step_where_the_box_step_nears_the_border() -> None:
+    env = gym.make("pkm_gym/Puma560TwoDof-v0")
+    pkm = controllers.make("pkm", env)
+    pkm.jacobian_estimate = np.diag([400.0, 100.0])
+    q = (pkm._q_low + pkm._q_high) / 2
+    error = np.array([-200.0, 30.0])  # unconstrained: both joints past the bound
+    law = partial(gauss_newton_step, damping=pkm.damping)
+    box = boxed_step(law, pkm.jacobian_estimate, error, pkm.max_step)
+    scaled = law(pkm.jacobian_estimate, error)
+    np.testing.assert_allclose(box, [-0.05, 0.05])
+    assert not np.allclose(fit_to_step(scaled, pkm.max_step), box)
+    # far from the border: the box step
+    np.testing.assert_allclose(pkm._servo_step(np.array([320.0, 240.0]), error, q, None), box)
+    # 40 px from the left border, the box step shifting the point ~21 px toward it
+    near = pkm._servo_step(np.array([40.0, 240.0]), error, q, None)
+    np.testing.assert_allclose(near, scaled)
