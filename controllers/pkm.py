@@ -1,6 +1,7 @@
 """The report's PKM controller (section 3): explore, then track the features and the
 Jacobian with a Kalman filter and descend the image error; re-explore after crossing a
-singularity, and raise the gain to leave a local minimum."""
+singularity, and leave a local minimum by sweeping a joint through its free range or by
+a gain boost. Measured reasons for the defaults: ``docs/design-checks.md``."""
 
 from __future__ import annotations
 
@@ -9,13 +10,22 @@ from functools import partial
 import gymnasium as gym
 import numpy as np
 from pkm_gym.controllers.base import Controller, fit_to_step
+from pkm_gym.controllers.escapes import LimitSweep, pushing_out
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
-from pkm_gym.controllers.step_laws import gauss_newton_step, gradient_step, split_step
+from pkm_gym.controllers.step_laws import (
+    boxed_step,
+    gauss_newton_step,
+    gradient_step,
+    split_step,
+)
+from pkm_gym.controllers.view_keeping import border_distance
 
 from pkm_gym.measurement import Measurement, ServoSpec
 
 LAWS = ("gauss-newton", "gradient")
+BORDER_PX = 20.0  # px: how near the image border a box step may bring a point
+ESCAPES = ("boost", "sweep", "limits", "boost-sweep")
 KALMAN_FILTERS = {"decoupled": DecoupledFeatureJacobianFilter, "filterpy": FeatureJacobianFilter}
 
 
@@ -41,14 +51,12 @@ class PKMController(Controller):
         joints at once.
       alpha, beta, beta_s: the Kalman filter's Var(r) = alpha I (px^2) and
         Var(v) = diag(beta_s I (px^2), beta I ((px/rad)^2)); ``beta_s=None`` is the
-        report's single beta (on 100 local 6-joint PUMA tasks, fixed camera: 93 %
-        solved, median 48 iterations, against 98 % and 28 with beta_s = 0).
+        report's single beta.
       jacobian_variance: initial variance of each Jacobian entry after exploring.
       explore_step: exploratory joint displacement (default: the action bound).
       explore_return: return each joint after perturbing it (the report's procedure).
       explore_progress: add to each perturbation the Gauss-Newton step on the joints
-        explored so far, so exploring moves also head for the goal (not in the report;
-        on 100 local 6-joint tasks of each env it cut the median iterations by 1 to 2.5).
+        explored so far, so exploring moves also head for the goal (not in the report).
       reexplore: re-explore when a singularity was crossed: ``orientation_sign`` of
         consecutive estimates is -1. With square J (m = n) this is the report's test.
       reexplore_overdetermined: apply it with more features than joints too, where it
@@ -56,9 +64,7 @@ class PKMController(Controller):
         across a fold does. Off by default: a map from n joints to m > n features is
         rank-deficient only on a set of codimension m - n + 1 (3 for 8 features and 6
         joints), which a path generically misses, so there the sign flips come from
-        the estimate's weakest direction. Measured on 100 local tasks of each 3- and
-        6-joint env, it never raised the success rate by more than one task and cost
-        2.5 median iterations on the 6-joint PUMA with the fixed camera (30.5 to 28).
+        the estimate's weakest direction.
       boost_after: steps without a new best error (by 1 %) that count as a local minimum.
       kalman: ``"decoupled"`` (one small filter shared by all features, fast) or
         ``"filterpy"`` (the full filter; the same numbers, ~6x slower per update).
@@ -66,12 +72,25 @@ class PKMController(Controller):
         of the image (see ``Exploration``).
       boost_steps: full-length steps taken along ``_escape_direction`` once it fires
         (the gain is then unbounded: the step is the action bound).
+      escape: what a stall (``boost_after``) starts. ``"sweep"``: a
+        ``controllers.escapes.LimitSweep``, one joint driven at the action bound
+        through its free range (first a joint the descent pushes into a limit, away
+        from it; then the others, each way once per episode) while the other joints
+        keep descending, until the descent turns the sweep's way, the error drops, the
+        joint reaches its other limit, or a point would come near the image border.
+        ``"limits"``: a sweep only when the descent pushes a joint into a limit.
+        ``"boost-sweep"``: the boost at the first stall, sweeps at later ones.
+        ``"boost"``: the boost only. A stall with no sweep left to try boosts.
+      sweep_steps: the most steps of one sweep (each moves the swept joint by the
+        action bound, rad).
+      box_step: solve the servo step within the action bound (``boxed_step``: joints
+        that would exceed it are held at the bound and the others solved again)
+        instead of scaling the law's whole step down into it. Not with ``split``.
 
     Hidden features (the env's ``on_lost="continue"``): the filter corrects only the
     rows measured and predicts the others, and steps and the stall test take the hidden
-    rows' error from that prediction (on 30 image tasks of the 6-joint PUMA, fixed
-    camera, 29 solved against 27 with steps on the measured rows alone, which can settle
-    where the visible markers match the goal and the hidden one does not). A feature
+    rows' error from that prediction (steps on the measured rows alone can settle where
+    the visible markers match the goal and the hidden one does not). A feature
     hidden during exploration has no measured row of J: it is left out of the steps,
     and when it reappears the controller re-explores.
     """
@@ -83,10 +102,10 @@ class PKMController(Controller):
         spec_or_env: ServoSpec | gym.Env,
         law: str = "gauss-newton",
         gain: float = 1.0,
-        damping: float = 10.0,
+        damping: float = 5.0,
         split: bool | str = "auto",
         alpha: float = 0.01,
-        beta: float = 1000.0,
+        beta: float = 30.0,
         beta_s: float | None = 0.0,
         jacobian_variance: float = 1000.0,
         explore_step: float | None = None,
@@ -98,6 +117,9 @@ class PKMController(Controller):
         keep_in_view: bool = True,
         kalman: str = "decoupled",
         explore_progress: bool = True,
+        escape: str = "sweep",
+        sweep_steps: int = 60,
+        box_step: bool = True,
     ) -> None:
         super().__init__(spec_or_env)
         if law not in LAWS:
@@ -108,7 +130,18 @@ class PKMController(Controller):
             raise ValueError("the arm/wrist split needs 6 joints")
         if gain <= 0 or damping < 0 or boost_after < 2 or boost_steps < 0:
             raise ValueError("need gain > 0, damping >= 0, boost_after >= 2, boost_steps >= 0")
+        if escape not in ESCAPES:
+            raise ValueError(f"escape must be one of {ESCAPES}, got {escape!r}")
         self.law = law
+        self.box_step = bool(box_step)
+        self.escape = escape
+        self.sweep = LimitSweep(
+            self._q_low,
+            self._q_high,
+            self.max_step,
+            max_steps=sweep_steps,
+            image_size=self.spec.image_size if keep_in_view else None,
+        )
         self.nominal_gain = float(gain)
         self.gain = self.nominal_gain
         self.damping = float(damping)
@@ -120,6 +153,7 @@ class PKMController(Controller):
         self.explore_progress = bool(explore_progress)
         self.boost_after, self.boost_steps = int(boost_after), int(boost_steps)
         self.jacobian_variance = float(jacobian_variance)
+        self._image_size = self.spec.image_size if keep_in_view else None
         self.exploration = Exploration(
             self._q_low,
             self._q_high,
@@ -134,13 +168,17 @@ class PKMController(Controller):
         self.filter = KALMAN_FILTERS[kalman](n_features, self.n_joints, alpha, beta, beta_s)
 
     # ----- steps ------------------------------------------------------------------------
-    def _law_step(self, jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
+    def _law_step(
+        self, jacobian: np.ndarray, error: np.ndarray, box: bool | None = None
+    ) -> np.ndarray:
         if self.law == "gradient":
             law = partial(gradient_step, gain=self.nominal_gain)
         else:
             law = partial(gauss_newton_step, gain=self.nominal_gain, damping=self.damping)
         if self.split:
             return split_step(jacobian, error, law)
+        if self.box_step if box is None else box:
+            return boxed_step(law, jacobian, error, self.max_step)
         return law(jacobian, error)
 
     def _start_exploring(self, s: np.ndarray, q: np.ndarray, rows: np.ndarray | None):
@@ -155,6 +193,8 @@ class PKMController(Controller):
         self._costs: list[float] = []
         self._path: list[np.ndarray] = []
         self._boost_left = 0
+        self.sweep.reset()
+        self._boosted = False
         self.gain = self.nominal_gain
         self.phase = "explore"
         self._unmeasured = np.zeros(m.features_px.size, dtype=bool)
@@ -198,8 +238,17 @@ class PKMController(Controller):
         self._costs.append(cost)
         self._path.append(q)
         known = ~self._unmeasured if self._unmeasured.any() else None
-        step = self.limited_step(self._law_step, self.jacobian_estimate, error, q, known)
+        if self.sweep.active is not None:
+            swept = self._sweep_step(q, s, error, known)
+            if swept is not None:
+                return self.to_action(fit_to_step(swept, self.max_step))
+            self._costs, self._path = [], []  # the sweep ended: a fresh stall test
+        step = self._servo_step(s, error, q, known)
         if self._boost_left == 0 and self._stalled():
+            swept = self._start_sweep(q, s, error, known, cost)
+            if swept is not None:
+                self._costs, self._path = [], []
+                return self.to_action(fit_to_step(swept, self.max_step))
             self.log("local minimum: gain boost")
             self._boost_left = self.boost_steps
             self._boost_direction = self._escape_direction()
@@ -213,6 +262,71 @@ class PKMController(Controller):
             self.phase = "servo"
             self.gain = self.nominal_gain
         return self.to_action(fit_to_step(step, self.max_step))
+
+    def _servo_step(
+        self, s: np.ndarray, error: np.ndarray, q: np.ndarray, known: np.ndarray | None
+    ) -> np.ndarray:
+        """The law's step (rad) within the joint limits. A box step (``box_step``) that
+        would bring a point within ``BORDER_PX`` plus the largest predicted point shift
+        (px) of the image border (or, already nearer, nearer than it is by that shift:
+        the estimate may be wrong by as much as the shift) is replaced by the scaled
+        step, whose image path is the straight line the linear model predicts."""
+        jacobian = self.jacobian_estimate
+        step = self.limited_step(self._law_step, jacobian, error, q, known)
+        if not self.box_step or self._image_size is None:
+            return step
+        now = np.min(border_distance(s, self._image_size))
+        shift = jacobian @ fit_to_step(step, self.max_step)
+        after = np.min(border_distance(s + shift, self._image_size))
+        largest_shift = float(np.max(np.linalg.norm(shift.reshape(-1, 2), axis=1)))
+        if after >= min(BORDER_PX, now) + largest_shift:
+            return step
+        return self.limited_step(partial(self._law_step, box=False), jacobian, error, q, known)
+
+    def _rows(self, error: np.ndarray, known: np.ndarray | None):
+        jacobian = self.jacobian_estimate
+        return (jacobian, error) if known is None else (jacobian[known], error[known])
+
+    def _start_sweep(
+        self,
+        q: np.ndarray,
+        s: np.ndarray,
+        error: np.ndarray,
+        known: np.ndarray | None,
+        cost: float,
+    ) -> np.ndarray | None:
+        """At a stall: begin a ``LimitSweep`` when ``escape`` asks for one ("limits":
+        only when the unconstrained step is blocked by a limit) and return its first
+        step (rad); None to boost instead."""
+        if self.escape == "boost":
+            return None
+        if self.escape == "boost-sweep" and not self._boosted:
+            self._boosted = True
+            return None
+        jacobian, rows_error = self._rows(error, known)
+        descent = self._law_step(jacobian, rows_error)
+        tolerance = self.sweep.tolerance
+        blocked = pushing_out(descent, q, self._q_low, self._q_high, tolerance)
+        if self.escape == "limits" and not blocked.any():
+            return None
+        if not self.sweep.start(q, descent, cost):
+            return None
+        joint, direction = self.sweep.active
+        self.log(f"local minimum: sweep joint {joint} {direction:+.0f}")
+        return self._sweep_step(q, s, error, known)
+
+    def _sweep_step(
+        self, q: np.ndarray, s: np.ndarray, error: np.ndarray, known: np.ndarray | None
+    ) -> np.ndarray | None:
+        """The running sweep's step (rad), or None when it ended (or none runs)."""
+        if self.sweep.active is None:
+            return None
+        jacobian, error = self._rows(error, known)
+        features = s if known is None else s[known]
+        step = self.sweep.step(q, jacobian, error, self._law_step, features)
+        if step is not None:
+            self.phase, self.gain = "sweep", self.nominal_gain
+        return step
 
     def _escape_direction(self) -> np.ndarray:
         """Unit (max-norm) joint direction of a boost: the estimated Jacobian's weakest

@@ -299,7 +299,7 @@ def test_overdetermined_reexploration_is_opt_in() -> None:
 
 def test_local_minimum_triggers_the_gain_boost() -> None:
     env = make_env(PUMA_E2H, n_joints=2, n_markers=1)
-    pkm = controllers.make("pkm", env, explore_progress=False)
+    pkm = controllers.make("pkm", env, explore_progress=False, escape="boost")
     phases: list[tuple[str, float]] = []
     run_episode(
         env,

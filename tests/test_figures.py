@@ -127,12 +127,12 @@ def test_eye_in_hand_view_fraction_is_reported_as_it_is(figures) -> None:
     assert not check.holds
 
 
-def test_local_2dof_positioning_succeeds(figures) -> None:
+def test_2dof_positioning_succeeds_locally_and_from_anywhere(figures) -> None:
     _, checks = figures
     local = _values(checks, "Figure 3.2", "success_rate", index=0)
     assert local["success_rate"] >= 0.9
     full_range = _values(checks, "Figure 3.2", "success_rate", index=1)["success_rate"]
-    assert full_range < local["success_rate"]  # from anywhere in the ranges: harder
+    assert full_range >= 0.9  # from anywhere in the ranges too: sweeps leave the limits
 
 
 def test_six_dof_sequences_reach_their_goals(figures) -> None:

@@ -184,7 +184,8 @@ def _pkm_episode(seed: int, **kwargs) -> dict:
     env = gym.make(
         PUMA, n_joints=6, features="image", start_within_rad=1.0, privileged_info=True, **kwargs
     )
-    return run_episode(env, controllers.make("pkm", env), seed)
+    # The scaled step (box_step=False): its path at seed 9 passes in front of a marker.
+    return run_episode(env, controllers.make("pkm", env, box_step=False), seed)
 
 
 def test_pkm_solves_a_task_that_an_occlusion_ends() -> None:
