@@ -25,7 +25,7 @@ from pkm_gym.measurement import Measurement, ServoSpec
 
 LAWS = ("gauss-newton", "gradient")
 BORDER_PX = 20.0  # px: how near the image border a box step may bring a point
-ESCAPES = ("boost", "sweep", "limits", "boost-sweep")
+ESCAPES = ("auto", "boost", "sweep", "limits", "boost-sweep")
 KALMAN_FILTERS = {"decoupled": DecoupledFeatureJacobianFilter, "filterpy": FeatureJacobianFilter}
 
 
@@ -80,7 +80,8 @@ class PKMController(Controller):
         joint reaches its other limit, or a point would come near the image border.
         ``"limits"``: a sweep only when the descent pushes a joint into a limit.
         ``"boost-sweep"``: the boost at the first stall, sweeps at later ones.
-        ``"boost"``: the boost only. A stall with no sweep left to try boosts.
+        ``"boost"``: the boost only. ``"auto"``: ``"sweep"`` with the Gauss-Newton law,
+        ``"limits"`` with the gradient law. A stall with no sweep left to try boosts.
       sweep_steps: the most steps of one sweep (each moves the swept joint by the
         action bound, rad).
       box_step: solve the servo step within the action bound (``boxed_step``: joints
@@ -117,7 +118,7 @@ class PKMController(Controller):
         keep_in_view: bool = True,
         kalman: str = "decoupled",
         explore_progress: bool = True,
-        escape: str = "sweep",
+        escape: str = "auto",
         sweep_steps: int = 60,
         box_step: bool = True,
     ) -> None:
@@ -134,7 +135,11 @@ class PKMController(Controller):
             raise ValueError(f"escape must be one of {ESCAPES}, got {escape!r}")
         self.law = law
         self.box_step = bool(box_step)
-        self.escape = escape
+        # The gradient law stalls on its way down as well: a sweep at every stall
+        # throws it off (docs/design-checks.md), so it sweeps only out of a limit.
+        self.escape = (
+            ("sweep" if law == "gauss-newton" else "limits") if escape == "auto" else escape
+        )
         self.sweep = LimitSweep(
             self._q_low,
             self._q_high,

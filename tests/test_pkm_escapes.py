@@ -133,3 +133,12 @@ def test_escape_is_checked() -> None:
     env = gym.make("pkm_gym/Puma560EyeToHand-v0", n_joints=2, n_markers=1)
     with pytest.raises(ValueError, match="escape"):
         controllers.make("pkm", env, escape="jump")
+
+
+def test_the_automatic_escape_sweeps_the_gauss_newton_law_and_the_gradient_law_from_limits():
+    env = gym.make("pkm_gym/Puma560EyeToHand-v0", n_joints=3)
+    assert controllers.make("pkm", env).escape == "sweep"
+    assert controllers.make("pkm", env, law="gradient").escape == "limits"
+    assert controllers.make("pkm", env, law="gradient", escape="sweep").escape == "sweep"
+    with pytest.raises(ValueError, match="escape must be one of"):
+        controllers.make("pkm", env, escape="jump")
