@@ -4,6 +4,7 @@ down); joint angles rad."""
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from functools import partial
 from typing import Any
@@ -22,9 +23,9 @@ def fit_to_step(dq: np.ndarray, max_step: float) -> np.ndarray:
     """``dq`` (rad) scaled down, direction kept, so no joint moves more than
     ``max_step`` rad (the action bound); non-finite input gives no motion."""
     dq = np.asarray(dq, dtype=float)
-    if not np.all(np.isfinite(dq)):
+    largest = float(np.abs(dq).max(initial=0.0))  # NaN or inf where dq holds one
+    if not math.isfinite(largest):
         return np.zeros_like(dq)
-    largest = float(np.max(np.abs(dq), initial=0.0))
     return dq if largest <= max_step else dq * (max_step / largest)
 
 

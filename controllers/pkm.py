@@ -13,7 +13,9 @@ from pkm_gym.controllers.base import Controller, fit_to_step
 from pkm_gym.controllers.escapes import LimitSweep, pushing_out
 from pkm_gym.controllers.exploration import Exploration
 from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
+from pkm_gym.controllers.stall import StallWatch
 from pkm_gym.controllers.step_laws import (
+    boxed_gauss_newton_step,
     boxed_step,
     gauss_newton_step,
     gradient_step,
@@ -84,6 +86,9 @@ class PKMController(Controller):
         ``"limits"`` with the gradient law. A stall with no sweep left to try boosts.
       sweep_steps: the most steps of one sweep (each moves the swept joint by the
         action bound, rad).
+      settle_px: an RMS point error (px) at or below which a stall is the goal reached,
+        not a local minimum: no escape then (with an env that does not end an episode
+        at success, the controller holds the goal).
       box_step: solve the servo step within the action bound (``boxed_step``: joints
         that would exceed it are held at the bound and the others solved again)
         instead of scaling the law's whole step down into it. Not with ``split``.
@@ -120,6 +125,7 @@ class PKMController(Controller):
         explore_progress: bool = True,
         escape: str = "auto",
         sweep_steps: int = 60,
+        settle_px: float = 1.0,
         box_step: bool = True,
     ) -> None:
         super().__init__(spec_or_env)
@@ -131,6 +137,10 @@ class PKMController(Controller):
             raise ValueError("the arm/wrist split needs 6 joints")
         if gain <= 0 or damping < 0 or boost_after < 2 or boost_steps < 0:
             raise ValueError("need gain > 0, damping >= 0, boost_after >= 2, boost_steps >= 0")
+        if not settle_px >= 0:
+            raise ValueError(f"settle_px must be >= 0 px, got {settle_px}")
+        # The stall test's cost is |e| over the 2k features: RMS px * sqrt(k).
+        self._settle_cost = float(settle_px) * float(np.sqrt(self.spec.n_points))
         if escape not in ESCAPES:
             raise ValueError(f"escape must be one of {ESCAPES}, got {escape!r}")
         self.law = law
@@ -157,6 +167,7 @@ class PKMController(Controller):
         self.reexplore_overdetermined = bool(reexplore_overdetermined)
         self.explore_progress = bool(explore_progress)
         self.boost_after, self.boost_steps = int(boost_after), int(boost_steps)
+        self._watch = StallWatch(self.boost_after)
         self.jacobian_variance = float(jacobian_variance)
         self._image_size = self.spec.image_size if keep_in_view else None
         self.exploration = Exploration(
@@ -182,9 +193,13 @@ class PKMController(Controller):
             law = partial(gauss_newton_step, gain=self.nominal_gain, damping=self.damping)
         if self.split:
             return split_step(jacobian, error, law)
-        if self.box_step if box is None else box:
+        if not (self.box_step if box is None else box):
+            return law(jacobian, error)
+        if self.law == "gradient":
             return boxed_step(law, jacobian, error, self.max_step)
-        return law(jacobian, error)
+        return boxed_gauss_newton_step(
+            jacobian, error, self.max_step, self.nominal_gain, self.damping
+        )
 
     def _start_exploring(self, s: np.ndarray, q: np.ndarray, rows: np.ndarray | None):
         self.phase = "explore"
@@ -195,8 +210,7 @@ class PKMController(Controller):
     def _reset(self, m: Measurement) -> None:
         self.jacobian_estimate = None
         self._previous_q: np.ndarray | None = None
-        self._costs: list[float] = []
-        self._path: list[np.ndarray] = []
+        self._watch.reset()
         self._boost_left = 0
         self.sweep.reset()
         self._boosted = False
@@ -214,7 +228,7 @@ class PKMController(Controller):
                 return self.to_action(move)
             self.filter.start(s, self.exploration.jacobian(), self.jacobian_variance)
             self._unmeasured = self.exploration.unmeasured()
-            self._costs, self._path = [], []
+            self._watch.reset()
         else:
             self.filter.update(q - self._previous_q, s, rows)
             previous = self.jacobian_estimate
@@ -230,7 +244,9 @@ class PKMController(Controller):
             return self.to_action(self._start_exploring(s, q, rows))
         cost = float(np.linalg.norm(error))
         watching = self._square or (
-            self.reexplore_overdetermined and bool(self._costs) and cost >= self._costs[-1]
+            self.reexplore_overdetermined
+            and self._watch.last is not None
+            and cost >= self._watch.last
         )
         if (
             self.reexplore
@@ -240,19 +256,18 @@ class PKMController(Controller):
         ):
             self.log("singularity: re-explore")
             return self.to_action(self._start_exploring(s, q, rows))
-        self._costs.append(cost)
-        self._path.append(q)
+        self._watch.add(cost, q)
         known = ~self._unmeasured if self._unmeasured.any() else None
         if self.sweep.active is not None:
             swept = self._sweep_step(q, s, error, known)
             if swept is not None:
                 return self.to_action(fit_to_step(swept, self.max_step))
-            self._costs, self._path = [], []  # the sweep ended: a fresh stall test
+            self._watch.reset()  # the sweep ended: a fresh stall test
         step = self._servo_step(s, error, q, known)
         if self._boost_left == 0 and self._stalled():
             swept = self._start_sweep(q, s, error, known, cost)
             if swept is not None:
-                self._costs, self._path = [], []
+                self._watch.reset()
                 return self.to_action(fit_to_step(swept, self.max_step))
             self.log("local minimum: gain boost")
             self._boost_left = self.boost_steps
@@ -260,7 +275,7 @@ class PKMController(Controller):
         if self._boost_left > 0:
             self._boost_left -= 1
             self.phase = "boost"
-            self._costs, self._path = [], []
+            self._watch.reset()
             step = self._boost_direction * self.max_step
             self.gain = float("inf")
         else:
@@ -280,9 +295,9 @@ class PKMController(Controller):
         step = self.limited_step(self._law_step, jacobian, error, q, known)
         if not self.box_step or self._image_size is None:
             return step
-        now = np.min(border_distance(s, self._image_size))
+        now = float(border_distance(s, self._image_size).min())
         shift = jacobian @ fit_to_step(step, self.max_step)
-        after = np.min(border_distance(s + shift, self._image_size))
+        after = float(border_distance(s + shift, self._image_size).min())
         largest_shift = float(np.max(np.linalg.norm(shift.reshape(-1, 2), axis=1)))
         if after >= min(BORDER_PX, now) + largest_shift:
             return step
@@ -340,14 +355,12 @@ class PKMController(Controller):
         fold. Its sign continues the motion made while the error stalled."""
         _, _, rows = np.linalg.svd(self.jacobian_estimate)
         direction = rows[-1]
-        drift = self._path[-1] - self._path[-self.boost_after - 1]
+        drift = self._watch.drift()
         if direction @ drift < 0:
             direction = -direction
         return direction / np.max(np.abs(direction))
 
     def _stalled(self) -> bool:
-        """No new best error (by 1 %) in the last ``boost_after`` servo steps."""
-        costs = self._costs
-        if len(costs) <= self.boost_after:
-            return False
-        return min(costs[-self.boost_after :]) > 0.99 * min(costs[: -self.boost_after])
+        """No new best error (by 1 %) in the last ``boost_after`` servo steps, with the
+        RMS point error above ``settle_px``: a stall below it is the goal reached."""
+        return self._watch.stalled(self._settle_cost)

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 
@@ -91,3 +93,40 @@ def boxed_step(law, jacobian: np.ndarray, error: np.ndarray, bound: float) -> np
             return trial
         step[worst] = np.sign(trial[worst]) * bound
         free[worst] = False
+
+
+def boxed_gauss_newton_step(
+    jacobian: np.ndarray, error: np.ndarray, bound: float, gain: float = 1.0, damping: float = 0.0
+) -> np.ndarray:
+    """``boxed_step`` of the damped Gauss-Newton law, the same greedy active set, each
+    joint fixed by an update of one inverse instead of a new solve: with P the inverse
+    of the free joints' block of J^T J + damping^2 I (px^2/rad^2) and y their minimiser,
+    fixing joint w at b gives y_F - P_Fw (y_w - b) / P_ww for the others and
+    P_FF - P_Fw P_wF / P_ww for their inverse. Equal to
+    ``boxed_step(partial(gauss_newton_step, ...))`` to rounding, in a fraction of its
+    time; ``damping=0`` (a possibly singular J^T J) takes that path itself."""
+    if damping <= 0.0 or not np.all(np.isfinite(jacobian)) or not np.all(np.isfinite(error)):
+        law = partial(gauss_newton_step, gain=gain, damping=damping)
+        return boxed_step(law, jacobian, error, bound)
+    normal = jacobian.T @ jacobian
+    normal.flat[:: normal.shape[0] + 1] += damping * damping
+    inverse = np.linalg.inv(normal)
+    minimiser = inverse @ (jacobian.T @ error)  # y, rad (before the gain)
+    free = np.ones(normal.shape[0], dtype=bool)
+    limit = bound * (1.0 + 1e-9)
+    while True:
+        trial = gain * minimiser
+        over = np.where(free, np.abs(trial), 0.0)
+        worst = int(np.argmax(over))
+        if over[worst] <= limit or not np.isfinite(over[worst]):
+            trial[~free] = minimiser[~free]  # the fixed joints hold their +-bound
+            return trial
+        fixed_at = np.sign(trial[worst]) * bound
+        column = inverse[:, worst].copy()
+        minimiser -= column * ((minimiser[worst] - fixed_at) / column[worst])
+        inverse -= np.outer(column, column) / column[worst]
+        inverse[worst, :] = inverse[:, worst] = 0.0  # exactly: the fixed joint stays put
+        minimiser[worst] = fixed_at
+        free[worst] = False
+        if not free.any():
+            return minimiser

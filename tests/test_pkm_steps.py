@@ -62,3 +62,21 @@ def test_pkm_takes_the_scaled_step_where_the_box_step_nears_the_border() -> None
     # 40 px from the left border, the box step shifting the point ~21 px toward it
     near = pkm._servo_step(np.array([40.0, 240.0]), error, q, None)
     np.testing.assert_allclose(near, scaled)
+
+
+def test_the_boxed_gauss_newton_step_equals_the_generic_box_step_to_rounding() -> None:
+    from functools import partial
+
+    from pkm_gym.controllers.step_laws import boxed_gauss_newton_step, boxed_step, gauss_newton_step
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        m, n = rng.choice([(2, 2), (8, 3), (8, 6), (4, 6)])
+        jacobian = rng.normal(0, 300, (m, n))
+        error = rng.normal(0, 50, m)
+        bound, damping, gain = 0.05, rng.choice([1.0, 5.0, 10.0]), rng.choice([0.5, 1.0])
+        law = partial(gauss_newton_step, gain=gain, damping=damping)
+        expected = boxed_step(law, jacobian, error, bound)
+        fast = boxed_gauss_newton_step(jacobian, error, bound, gain, damping)
+        np.testing.assert_allclose(fast, expected, rtol=0, atol=1e-6)  # rad, of a 0.05 bound
+        assert np.max(np.abs(fast)) <= bound * (1 + 1e-9)
