@@ -142,3 +142,18 @@ def test_the_automatic_escape_sweeps_the_gauss_newton_law_and_the_gradient_law_f
     assert controllers.make("pkm", env, law="gradient", escape="sweep").escape == "sweep"
     with pytest.raises(ValueError, match="escape must be one of"):
         controllers.make("pkm", env, escape="jump")
+
+
+def test_pkm_holds_a_reached_goal_instead_of_escaping_from_it() -> None:
+    env = gym.make("pkm_gym/Puma560EyeToHand-v0", start_within_rad=1.0, terminate_on_success=False)
+    controller = controllers.make("pkm", env)
+    obs, info = env.reset(seed=1)
+    controller.reset(obs, info)
+    errors = []
+    for _ in range(150):
+        obs, _, _, truncated, info = env.step(controller.act(obs, info))
+        errors.append(info["rms_px"])
+    assert min(errors[:60]) < 0.1  # reached
+    assert max(errors[60:]) < 1.0 and not controller.events  # and held, no sweep or boost
+    with pytest.raises(ValueError, match="settle_px"):
+        controllers.make("pkm", env, settle_px=-1.0)
