@@ -3,6 +3,7 @@ and an installed (non-editable) copy finds the assets."""
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -12,6 +13,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
+    # From a copy without build/: setuptools would reuse a stale build/lib.
+    source = tmp_path / "source"
+    shutil.copytree(
+        ROOT, source, ignore=shutil.ignore_patterns(".venv", ".git", "build", "site", "*.egg-info")
+    )
     subprocess.run(
         [
             sys.executable,
@@ -21,7 +27,7 @@ def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
             "--no-isolation",
             "--outdir",
             str(tmp_path / "dist"),
-            str(ROOT),
+            str(source),
         ],
         check=True,
         capture_output=True,
@@ -36,6 +42,20 @@ def test_wheel_ships_assets_and_installed_copy_loads_them(tmp_path) -> None:
     assert top_level == {"pkm_gym"}, f"the wheel installs more than pkm_gym: {top_level}"
     for package in ("controllers", "benchmarks", "envs"):
         assert f"pkm_gym/{package}/__init__.py" in names
+    # Every Python module of the source folders is in the wheel (a subpackage missing
+    # from pyproject's package list installs nothing of itself with pip install .).
+    root = Path(__file__).resolve().parents[1]
+    folders = {
+        "pkm_gym": "pkm_gym",
+        "controllers": "pkm_gym/controllers",
+        "benchmarks": "pkm_gym/benchmarks",
+    }
+    for folder, installed in folders.items():
+        for path in (root / folder).rglob("*.py"):
+            relative = path.relative_to(root / folder).as_posix()
+            if folder == "pkm_gym" and relative.split("/")[0] in ("controllers", "benchmarks"):
+                continue  # links to the mapped folders in a worktree
+            assert f"{installed}/{relative}" in names, f"{installed}/{relative} is not shipped"
     assert "pkm_gym/controllers/rl_hyperparams.toml" in names
     assert "pkm_gym/py.typed" in names
     for model in ("3j_sac", "3j_ppo", "6j_sac"):
