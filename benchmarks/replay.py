@@ -42,7 +42,7 @@ def _controller(spec: str, record: dict[str, Any]) -> controllers.Controller:
         raise ValueError(
             f"{name} reads the simulator's privileged info, which a step log does not hold"
         )
-    if name.startswith(SB3_PREFIX) or name == "ibvs-calibrated":
+    if name.startswith(SB3_PREFIX):
         env = gym.make(record["env"], **record.get("env_kwargs", {}))  # built, never stepped
         return controllers.make(name, env, **params)
     spec_of_log, _, _ = logged_measurements(record["steps"])

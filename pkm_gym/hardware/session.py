@@ -5,7 +5,6 @@ camera of an env's seeded tasks; every episode streamed to ``episodes.jsonl``.""
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -128,7 +127,8 @@ def camera_session(
         "controller": controller_spec,
         "seed": 0,
     } | record
-    _append(out, [record])
+    with RecordWriter(out / EPISODES) as writer:
+        writer.append(record)
     return record
 
 
@@ -138,7 +138,6 @@ def simulated_session(
     out: Path,
     steps: int,
     progress: bool = True,
-    on_record: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """``controller_spec`` through the simulated hardware path (``SimulatedScene``) on
     each seed of ``suite``'s env; records streamed to ``out/episodes.jsonl``."""
@@ -166,24 +165,16 @@ def simulated_session(
             } | record
             writer.append(record)
             records.append(record)
-            if on_record is not None:
-                on_record(record)
     env.close()
     return records
 
 
 def _controller(spec: str, env: gym.Env, hardware_spec: ServoSpec) -> controllers.Controller:
     """The controller ``spec`` for the hardware path: from the spec, but a learned
-    policy (or a calibrated model) from the env it belongs to."""
+    policy from the env it was trained for."""
     name, params = parse_controller(spec)
     if name in controllers.CONTROLLERS and controllers.CONTROLLERS[name].privileged:
         raise ValueError(f"{name} reads the simulator's privileged info: not on hardware")
-    if name.startswith("sb3:") or name == "ibvs-calibrated":
+    if name.startswith("sb3:"):
         return make_controller(spec, env)
     return controllers.make(name, hardware_spec, **params)
-
-
-def _append(out: Path, records: list[dict[str, Any]]) -> None:
-    with RecordWriter(out / EPISODES) as writer:
-        for record in records:
-            writer.append(record)
