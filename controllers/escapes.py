@@ -11,19 +11,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from pkm_gym.controllers.joint_limits import step_within_limits
+from pkm_gym.controllers.joint_limits import pushing_out, step_within_limits
 from pkm_gym.controllers.view_keeping import border_distance
 
 #: ``law(J, e)``: a joint step (rad) for Jacobian J (px/rad) and image error e (px).
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-
-def pushing_out(
-    step: np.ndarray, q: np.ndarray, q_low: np.ndarray, q_high: np.ndarray, tolerance: float
-) -> np.ndarray:
-    """Mask of the joints at a limit (within ``tolerance`` rad) that ``step`` (rad) would
-    push further out."""
-    return ((step < 0) & (q <= q_low + tolerance)) | ((step > 0) & (q >= q_high - tolerance))
 
 
 class LimitSweep:

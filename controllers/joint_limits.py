@@ -12,6 +12,14 @@ import numpy as np
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
+def pushing_out(
+    step: np.ndarray, q: np.ndarray, q_low: np.ndarray, q_high: np.ndarray, tolerance: float
+) -> np.ndarray:
+    """Mask of the joints at a limit (within ``tolerance`` rad) that ``step`` (rad) would
+    push further out."""
+    return ((step < 0) & (q <= q_low + tolerance)) | ((step > 0) & (q >= q_high - tolerance))
+
+
 def step_within_limits(
     law: Law,
     jacobian: np.ndarray,
@@ -23,15 +31,14 @@ def step_within_limits(
 ) -> np.ndarray:
     """``law(J, e)`` (a joint step, rad) with joints blocked at a limit (within
     ``tolerance`` rad) left out; those joints get a zero step."""
-    at_low, at_high = q <= q_low + tolerance, q >= q_high - tolerance
-    if not (at_low.any() or at_high.any()):
+    if not (np.any(q <= q_low + tolerance) or np.any(q >= q_high - tolerance)):
         return law(jacobian, error)
     blocked = np.zeros(len(q), dtype=bool)
     while True:
         masked = np.where(blocked[None, :], 0.0, jacobian)
         step = law(masked, error)
         step[blocked] = 0.0
-        pushing_out = ((step < 0) & at_low) | ((step > 0) & at_high)
-        if not np.any(pushing_out & ~blocked):
+        pushed = pushing_out(step, q, q_low, q_high, tolerance)
+        if not np.any(pushed & ~blocked):
             return step
-        blocked |= pushing_out
+        blocked |= pushed

@@ -10,8 +10,9 @@ from functools import partial
 import gymnasium as gym
 import numpy as np
 from pkm_gym.controllers.base import Controller, fit_to_step
-from pkm_gym.controllers.escapes import LimitSweep, pushing_out
+from pkm_gym.controllers.escapes import LimitSweep
 from pkm_gym.controllers.exploration import Exploration
+from pkm_gym.controllers.joint_limits import pushing_out
 from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
 from pkm_gym.controllers.stall import StallWatch
 from pkm_gym.controllers.step_laws import (
@@ -145,6 +146,7 @@ class PKMController(Controller):
             raise ValueError(f"escape must be one of {ESCAPES}, got {escape!r}")
         self.law = law
         self.box_step = bool(box_step)
+        self._image_size = self.spec.image_size if keep_in_view else None
         # The gradient law stalls on its way down as well: a sweep at every stall
         # throws it off (docs/design-checks.md), so it sweeps only out of a limit.
         self.escape = (
@@ -155,11 +157,15 @@ class PKMController(Controller):
             self._q_high,
             self.max_step,
             max_steps=sweep_steps,
-            image_size=self.spec.image_size if keep_in_view else None,
+            image_size=self._image_size,
         )
         self.nominal_gain = float(gain)
         self.gain = self.nominal_gain
         self.damping = float(damping)
+        if law == "gradient":
+            self._law = partial(gradient_step, gain=self.nominal_gain)
+        else:
+            self._law = partial(gauss_newton_step, gain=self.nominal_gain, damping=self.damping)
         self.split = self.n_joints == 6 and (
             split is True or (split == "auto" and law == "gradient")
         )
@@ -169,13 +175,12 @@ class PKMController(Controller):
         self.boost_after, self.boost_steps = int(boost_after), int(boost_steps)
         self._watch = StallWatch(self.boost_after)
         self.jacobian_variance = float(jacobian_variance)
-        self._image_size = self.spec.image_size if keep_in_view else None
         self.exploration = Exploration(
             self._q_low,
             self._q_high,
             self.max_step if explore_step is None else float(explore_step),
             explore_return,
-            image_size=self.spec.image_size if keep_in_view else None,
+            image_size=self._image_size,
         )
         n_features = self.spec.n_features
         self._square = n_features == self.n_joints
@@ -187,16 +192,12 @@ class PKMController(Controller):
     def _law_step(
         self, jacobian: np.ndarray, error: np.ndarray, box: bool | None = None
     ) -> np.ndarray:
-        if self.law == "gradient":
-            law = partial(gradient_step, gain=self.nominal_gain)
-        else:
-            law = partial(gauss_newton_step, gain=self.nominal_gain, damping=self.damping)
         if self.split:
-            return split_step(jacobian, error, law)
+            return split_step(jacobian, error, self._law)
         if not (self.box_step if box is None else box):
-            return law(jacobian, error)
+            return self._law(jacobian, error)
         if self.law == "gradient":
-            return boxed_step(law, jacobian, error, self.max_step)
+            return boxed_step(self._law, jacobian, error, self.max_step)
         return boxed_gauss_newton_step(
             jacobian, error, self.max_step, self.nominal_gain, self.damping
         )

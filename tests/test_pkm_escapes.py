@@ -9,8 +9,8 @@ from functools import partial
 import gymnasium as gym
 import numpy as np
 import pytest
-from pkm_gym.controllers.escapes import LimitSweep, pushing_out
-from pkm_gym.controllers.joint_limits import step_within_limits
+from pkm_gym.controllers.escapes import LimitSweep
+from pkm_gym.controllers.joint_limits import pushing_out, step_within_limits
 from pkm_gym.controllers.step_laws import gauss_newton_step
 
 from pkm_gym import controllers
