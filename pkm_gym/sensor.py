@@ -4,7 +4,8 @@ A ``Sensor`` knows the tracked points of a view (hand markers for eye-to-hand, s
 landmarks for eye-in-hand), the pinhole camera that sees them, and how to turn either
 MuJoCo's poses (one arm, the env's step) or joint angles (a batch of arms, through the DH
 chain of ``pkm_gym.kinematics``) into pixels, depths and visibility; it adds pixel noise,
-detects and tracks the markers in rendered frames, and gives the exact feature Jacobian.
+names the marker colours a detector tracks (``colours``; the tracker is
+``envs.occlusion.detect_tracked``), and gives the exact feature Jacobian.
 Every projection of points in pkm-gym goes through here. Units: m, rad, px; pixels x
 right, y down, origin at the top-left pixel corner (``pkm_gym.camera``).
 """
@@ -18,7 +19,6 @@ import numpy as np
 
 from pkm_gym.assets import load_model
 from pkm_gym.camera import MUJOCO_TO_OPTICAL_AXES, PinholeCamera, focal_from_fovy
-from pkm_gym.features import Detection, detect_markers, track_markers
 from pkm_gym.kinematics import Robot, forward_kinematics, geometric_jacobian, point_jacobian
 from pkm_gym.mjcf_builder import GROUP_FAR_LANDMARK, GROUP_LANDMARKS, GROUP_MARKERS
 from pkm_gym.registry import EYE_TO_HAND, MARKER_COLOURS, View, get_view
@@ -64,8 +64,8 @@ def camera_in_body(model: mujoco.MjModel, cam_id: int) -> np.ndarray:
 
 
 class Sensor:
-    """One view of one arm: tracked points, camera, projection, visibility, noise,
-    detection and the exact feature Jacobian (see the module doc).
+    """One view of one arm: tracked points and their colours, camera, projection,
+    visibility, noise and the exact feature Jacobian (see the module doc).
 
     The fixed camera's pose is read at ``fix_camera`` (after any randomisation of the
     model's camera); the wrist camera's pose follows the hand."""
@@ -227,13 +227,6 @@ class Sensor:
         return bool(apart.all())
 
     # ----- measurement ------------------------------------------------------------------
-    def detect(self, frame: np.ndarray, previous: np.ndarray | None) -> Detection:
-        """The tracked markers found in a rendered RGB frame: searched in a window around
-        the ``previous`` centroids (k, 2; px) when given, else in the whole frame."""
-        if previous is None:
-            return detect_markers(frame, self.colours)
-        return track_markers(frame, previous, self.colours)
-
     def add_noise(self, pixels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """``pixels`` plus zero-mean Gaussian noise of ``pixel_noise`` px (none at 0)."""
         if self.pixel_noise > 0:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pkm_gym.features import TRACK_MARGIN_PX, Detection, detect_markers
+from pkm_gym.features import TRACK_MARGIN_PX, Detection, detect_markers, track_markers
 from pkm_gym.sensor import Sensor
 
 
@@ -34,14 +34,17 @@ def track_partially(
 
 
 def detect_tracked(
-    sensor: Sensor, frame: np.ndarray, previous: np.ndarray | None, lost: np.ndarray
+    frame: np.ndarray, previous: np.ndarray | None, lost: np.ndarray, colours: tuple[str, ...]
 ) -> Detection:
-    """The sensor's detection in ``frame``: the whole frame without ``previous``
-    centroids (k, 2; px), else tracked around them, by ``track_partially`` while some
-    markers are ``lost`` (k)."""
-    if previous is not None and lost.any():
-        return track_partially(frame, previous, lost, sensor.colours)
-    return sensor.detect(frame, previous)
+    """The markers of ``colours`` in an RGB ``frame``: the whole frame without
+    ``previous`` centroids (k, 2; px), else tracked around them (``track_markers``), by
+    ``track_partially`` while some markers are ``lost`` (k). The image envs and the
+    hardware's ``MarkerFeatures`` track through this one function."""
+    if previous is None:
+        return detect_markers(frame, colours)
+    if lost.any():
+        return track_partially(frame, previous, lost, colours)
+    return track_markers(frame, previous, colours)
 
 
 def partial_features(

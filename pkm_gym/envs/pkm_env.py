@@ -161,7 +161,7 @@ class PKMEnv(gym.Env, EzPickle):
             tracking = data is self.data and self._tracking
             previous = self.features_px.reshape(-1, 2) if tracking else None
             frame, lost = self._feature_frame(data), self._lost.steps > 0
-            found = detect_tracked(self.sensor, frame, previous, lost)
+            found = detect_tracked(frame, previous, lost, self.sensor.colours)
             if not found.visible.all():
                 if self.options.on_lost == "continue" and data is self.data:
                     return partial_features(self.sensor, found, pixels, previous, self.np_random)

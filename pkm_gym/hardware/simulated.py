@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 
 from pkm_gym.hardware.sources import MarkerFeatures
+from pkm_gym.tasks import pose
 
 
 class SimulatedArm:
@@ -27,9 +28,7 @@ class SimulatedArm:
 
     def place(self, q_all: np.ndarray) -> None:
         """Put every joint at ``q_all`` (rad, all joints)."""
-        self.data.qpos[:] = q_all
-        mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_camlight(self.model, self.data)
+        pose(self.model, self.data, q_all)
 
     def read_joints(self) -> np.ndarray:
         return self.data.qpos[self.active].copy()
@@ -51,9 +50,7 @@ class SimulatedScene:
         env.reset(seed=seed)
         self.arm = SimulatedArm(env)
         goal = mujoco.MjData(base.model)
-        goal.qpos[:] = base.q_goal  # all joints, rad
-        mujoco.mj_kinematics(base.model, goal)
-        mujoco.mj_camlight(base.model, goal)
+        pose(base.model, goal, base.q_goal)  # all joints, rad
         render = base.frames.feature_frame
         n_points, colours = base.n_points, base.sensor.colours
         goal_camera = MarkerFeatures(lambda: render(goal), n_points, base.image_size, colours)

@@ -9,8 +9,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pkm_gym.envs.occlusion import track_partially
-from pkm_gym.features import detect_markers, track_markers
+from pkm_gym.envs.occlusion import detect_tracked
+from pkm_gym.features import detect_markers
 from pkm_gym.hardware.protocols import FeatureReading
 from pkm_gym.registry import MARKER_COLOURS
 
@@ -78,8 +78,8 @@ class MarkerFeatures:
     """The markers of ``colours`` (default: the first ``n_points`` marker colours)
     tracked across ``frames`` (a callable giving the next RGB frame, or an iterator of
     them): detected in the whole first
-    frame, then searched around the last centroids (``features.track_markers``; while
-    some are hidden, ``occlusion.track_partially``); a hidden marker keeps its last
+    frame, then searched around the last centroids (``occlusion.detect_tracked``, the
+    image envs' tracker); a hidden marker keeps its last
     value. ``image_size`` (width, height) px is checked on every frame."""
 
     def __init__(
@@ -111,12 +111,7 @@ class MarkerFeatures:
         height, width = frame.shape[:2]
         if (width, height) != self.image_size:
             raise ValueError(f"a {width}x{height} frame from a {self.image_size} source")
-        if self._last is None:
-            found = detect_markers(frame, self.colours)
-        elif self._hidden.any():
-            found = track_partially(frame, self._last, self._hidden, self.colours)
-        else:
-            found = track_markers(frame, self._last, self.colours)
+        found = detect_tracked(frame, self._last, self._hidden, self.colours)
         last = self._last if self._last is not None else np.full((self.n_points, 2), np.nan)
         centroids = np.where(found.visible[:, None], found.centroids, last)
         if np.all(np.isfinite(centroids)):
