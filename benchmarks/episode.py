@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import re
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import gymnasium as gym
@@ -16,6 +16,7 @@ from pkm_gym.controllers.registry import SB3_PREFIX
 from pkm_gym.controllers.shipped_models import NAME
 
 from pkm_gym import controllers
+from pkm_gym.measurement import ServoSpec
 
 _SPEC = re.compile(r"^(?P<name>[^\[\]]+)(\[(?P<params>.*)\])?$")
 
@@ -78,6 +79,30 @@ def trusted(spec: str) -> str:
 def make_controller(spec: str, env: gym.Env) -> controllers.Controller:
     name, params = parse_controller(spec)
     return controllers.make(name, env, **params)
+
+
+def reads_privileged(spec: str) -> bool:
+    """Whether the controller of ``spec`` reads the simulator's privileged info."""
+    name = parse_controller(spec)[0]
+    return name in controllers.CONTROLLERS and controllers.CONTROLLERS[name].privileged
+
+
+def make_measuring_controller(
+    spec: str, servo_spec: ServoSpec, learned_env: Callable[[], gym.Env]
+) -> controllers.Controller:
+    """The controller of ``spec`` built from ``servo_spec`` alone, for measurements that
+    hold no privileged info (a step log, a real or a simulated arm); a learned policy
+    from ``learned_env()``, the env it was trained for. ValueError for a controller that
+    reads privileged info."""
+    name, params = parse_controller(spec)
+    if reads_privileged(spec):
+        raise ValueError(
+            f"{name} reads the simulator's privileged info, which measurements from a step "
+            "log or an arm do not hold"
+        )
+    if name.startswith(SB3_PREFIX):
+        return controllers.make(name, learned_env(), **params)
+    return controllers.make(name, servo_spec, **params)
 
 
 def _cosine(a: np.ndarray, b: np.ndarray) -> float | None:

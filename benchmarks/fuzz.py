@@ -44,9 +44,7 @@ VALID = {
     "start_within_rad": st.one_of(st.none(), st.floats(0.05, 2.0)),
 }
 ACTIONS = st.one_of(
-    st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_size=4).map(
-        np.array
-    ),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_size=4).map(np.array),
     st.lists(st.sampled_from(["0.1", "a"]), min_size=3, max_size=3).map(np.array),
     st.lists(st.booleans(), min_size=3, max_size=3).map(np.array),
     st.lists(st.complex_numbers(max_magnitude=2), min_size=3, max_size=3).map(np.array),

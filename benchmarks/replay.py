@@ -10,11 +10,12 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.benchmarks.episode import parse_controller
+from pkm_gym.benchmarks.episode import (
+    make_measuring_controller,
+    parse_controller,
+    reads_privileged,
+)
 from pkm_gym.benchmarks.step_log import logged_measurements
-from pkm_gym.controllers.registry import SB3_PREFIX
-
-from pkm_gym import controllers
 
 
 @dataclass(frozen=True)
@@ -36,19 +37,6 @@ class ReplayResult:
         return self.identical == self.steps
 
 
-def _controller(spec: str, record: dict[str, Any]) -> controllers.Controller:
-    name, params = parse_controller(spec)
-    if name in controllers.CONTROLLERS and controllers.CONTROLLERS[name].privileged:
-        raise ValueError(
-            f"{name} reads the simulator's privileged info, which a step log does not hold"
-        )
-    if name.startswith(SB3_PREFIX):
-        env = gym.make(record["env"], **record.get("env_kwargs", {}))  # built, never stepped
-        return controllers.make(name, env, **params)
-    spec_of_log, _, _ = logged_measurements(record["steps"])
-    return controllers.make(name, spec_of_log, **params)
-
-
 def replay_record(record: dict[str, Any], spec: str | None = None) -> ReplayResult:
     """Replay ``record`` (an episode record with a ``steps`` log) through the controller
     ``spec`` (default: the one that ran it); ValueError when the record has no step log
@@ -56,8 +44,10 @@ def replay_record(record: dict[str, Any], spec: str | None = None) -> ReplayResu
     if not record.get("steps"):
         raise ValueError("the record has no step log (batched, crashed, or an older record)")
     spec = spec or record["controller"]
-    controller = _controller(spec, record)
-    _, measurements, logged = logged_measurements(record["steps"])
+    servo_spec, measurements, logged = logged_measurements(record["steps"])
+    controller = make_measuring_controller(
+        spec, servo_spec, lambda: gym.make(record["env"], **record.get("env_kwargs", {}))
+    )
     controller.reset(measurements[0])
     actions = np.array([controller.act(m) for m in measurements[:-1]], dtype=np.float32)
     actions = actions.reshape(logged.shape)
@@ -84,7 +74,7 @@ def replay_records(
         name = parse_controller(spec or record["controller"])[0]
         if not record.get("steps"):
             yield f"{key}: skipped, no step log"
-        elif name in controllers.CONTROLLERS and controllers.CONTROLLERS[name].privileged:
+        elif reads_privileged(name):
             yield f"{key}: skipped, {name} reads privileged info that the log does not hold"
         else:
             yield replay_record(record, spec)

@@ -9,12 +9,11 @@ from pathlib import Path
 from typing import Any
 
 import cv2
-import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
 from pkm_gym import controllers
-from pkm_gym.benchmarks.episode import make_controller, parse_controller
+from pkm_gym.benchmarks.episode import make_measuring_controller, parse_controller
 from pkm_gym.benchmarks.records import EPISODES, RecordWriter
 from pkm_gym.benchmarks.suites import Suite
 from pkm_gym.hardware.dry_run import DryRunArm
@@ -22,7 +21,7 @@ from pkm_gym.hardware.loop import servo, servo_spec
 from pkm_gym.hardware.protocols import FeatureReading
 from pkm_gym.hardware.simulated import SimulatedScene
 from pkm_gym.hardware.sources import MarkerFeatures, detect_goal, open_frames, read_image
-from pkm_gym.measurement import Measurement, ServoSpec
+from pkm_gym.measurement import Measurement
 from pkm_gym.overlay import draw_features
 from pkm_gym.robots import get_robot
 
@@ -147,7 +146,8 @@ def simulated_session(
     with RecordWriter(out / EPISODES) as writer:
         for seed in tqdm(suite.seeds, desc="servo", disable=not progress):
             scene = SimulatedScene(env, seed)
-            controller = _controller(controller_spec, env, servo_spec(scene.arm, scene.camera))
+            hardware_spec = servo_spec(scene.arm, scene.camera)
+            controller = make_measuring_controller(controller_spec, hardware_spec, lambda: env)
             record = servo(
                 controller,
                 scene.arm,
@@ -167,14 +167,3 @@ def simulated_session(
             records.append(record)
     env.close()
     return records
-
-
-def _controller(spec: str, env: gym.Env, hardware_spec: ServoSpec) -> controllers.Controller:
-    """The controller ``spec`` for the hardware path: from the spec, but a learned
-    policy from the env it was trained for."""
-    name, params = parse_controller(spec)
-    if name in controllers.CONTROLLERS and controllers.CONTROLLERS[name].privileged:
-        raise ValueError(f"{name} reads the simulator's privileged info: not on hardware")
-    if name.startswith("sb3:"):
-        return make_controller(spec, env)
-    return controllers.make(name, hardware_spec, **params)
