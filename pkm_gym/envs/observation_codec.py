@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from pkm_gym.envs.reward import normalise_pixels, pixel_scale
 from pkm_gym.envs.spaces import joint_normaliser
 from pkm_gym.measurement import Measurement, ServoSpec
 
@@ -42,10 +43,9 @@ def observation_from(spec: ServoSpec, measurement: Measurement) -> dict[str, np.
     ``image`` where the measurement has one); the same bits as the env's for a
     measurement that ``measurement_from`` decoded."""
     measurement.check(spec)
-    width, height = spec.image_size
-    inverse_scale = 1.0 / np.tile([width / 2.0, height / 2.0], spec.n_points)
-    achieved = np.clip(measurement.features_px * inverse_scale - 1.0, -1.0, 1.0)
-    desired = np.clip(measurement.goal_px * inverse_scale - 1.0, -1.0, 1.0)
+    inverse_scale = 1.0 / pixel_scale(spec.image_size, spec.n_points)
+    achieved = normalise_pixels(measurement.features_px, inverse_scale)
+    desired = normalise_pixels(measurement.goal_px, inverse_scale)
     gain, offset = joint_normaliser(spec.q_low, spec.q_high)
     q_norm = measurement.q * gain - offset
     visible = measurement.visible.astype(float)

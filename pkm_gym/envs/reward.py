@@ -8,6 +8,19 @@ import numpy as np
 LOG_101 = float(np.log(101.0))  # the log reward is -1 at 100 px
 
 
+def pixel_scale(image_size: tuple[int, int], n_points: int) -> np.ndarray:
+    """Pixels per normalised unit for each of the 2k features: half the image width for
+    x, half its height for y."""
+    width, height = image_size
+    return np.tile([width / 2.0, height / 2.0], n_points)
+
+
+def normalise_pixels(pixels: np.ndarray, inverse_scale: np.ndarray) -> np.ndarray:
+    """Pixel features (..., 2k) mapped to [-1, 1] by the image size (clipped);
+    ``inverse_scale`` is ``1 / pixel_scale``."""
+    return np.minimum(np.maximum(pixels * inverse_scale - 1.0, -1.0), 1.0)
+
+
 class FeatureReward:
     """Rewards from normalised features (pixels mapped to [-1, 1] by the image size).
 
@@ -21,13 +34,13 @@ class FeatureReward:
         self.kind = kind
         self.n_points = n_points
         self.success_px = success_px
-        self.scale = np.tile([width / 2.0, height / 2.0], n_points)  # px per normalised unit
+        self.scale = pixel_scale(image_size, n_points)  # px per normalised unit
         self.inverse_scale = 1.0 / self.scale
         self._per_px = 1.0 / (np.hypot(width, height) / 2.0)
 
     def normalise(self, pixels: np.ndarray) -> np.ndarray:
         """Pixel features (..., 2k) mapped to [-1, 1] by the image size (clipped)."""
-        return np.minimum(np.maximum(pixels * self.inverse_scale - 1.0, -1.0), 1.0)
+        return normalise_pixels(pixels, self.inverse_scale)
 
     def rms_px(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
         """RMS over the points of the pixel distance between normalised feature sets."""
