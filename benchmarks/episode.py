@@ -105,6 +105,20 @@ def make_measuring_controller(
     return controllers.make(name, servo_spec, **params)
 
 
+def step_times(
+    iterations: int, act_s: float, env_s: float, privileged_s: float | None
+) -> dict[str, float | None]:
+    """A record's timing fields, ms per step: ``act`` plus the env's step (``env_s``, s,
+    its privileged analysis ``privileged_s`` included; None where not measured)."""
+    per_step = 1000.0 / max(iterations, 1)
+    return {
+        "wall_ms_per_step": per_step * (act_s + env_s),
+        "act_ms_per_step": per_step * act_s,
+        "env_ms_per_step": per_step * env_s,
+        "privileged_ms_per_step": None if privileged_s is None else per_step * privileged_s,
+    }
+
+
 def _cosine(a: np.ndarray, b: np.ndarray) -> float | None:
     norms = float(np.linalg.norm(a) * np.linalg.norm(b))
     return float(a @ b / norms) if norms > 0 else None
@@ -190,17 +204,15 @@ class Episode:
         along the step direction; with ``keep_tangents`` also the estimated and exact
         directional derivatives J u (px/rad) for the report's Figure 3.4."""
         info = self.info
-        per_step = 1000.0 / max(self.iterations, 1)
         record: dict[str, Any] = {
             "success": bool(info["is_success"]),
             "iterations": self.iterations,
             "final_px": float(info["rms_px"]),
             "joint_path_rad": self.path_length,
             "failure": info["failure"] or (None if info["is_success"] else "timeout"),
-            "wall_ms_per_step": per_step * (self.act_seconds + self.env_seconds),
-            "act_ms_per_step": per_step * self.act_seconds,
-            "env_ms_per_step": per_step * self.env_seconds,
-            "privileged_ms_per_step": per_step * self.privileged_seconds,
+            **step_times(
+                self.iterations, self.act_seconds, self.env_seconds, self.privileged_seconds
+            ),
             "errors_px": self.errors,
             "phases": self.phases,
             "jacobian_cosines": (

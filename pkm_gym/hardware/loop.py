@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from pkm_gym.benchmarks.episode import step_times
 from pkm_gym.benchmarks.step_log import StepLog
 from pkm_gym.controllers.base import Controller
 from pkm_gym.hardware.guard import LimitedArm
@@ -96,17 +97,13 @@ def servo(
         log.measured(m)
         if on_step is not None:
             on_step(m, reading, None)
-    per_step = 1000.0 / max(len(phases), 1)
     return {
         "success": success,
         "iterations": len(phases),
         "final_px": errors[-1],
         "joint_path_rad": path,
         "failure": failure or (None if success else "timeout"),
-        "wall_ms_per_step": per_step * (act_seconds + move_seconds),
-        "act_ms_per_step": per_step * act_seconds,
-        "env_ms_per_step": per_step * move_seconds,
-        "privileged_ms_per_step": None,
+        **step_times(len(phases), act_seconds, move_seconds, None),
         "errors_px": errors,
         "phases": phases,
         "jacobian_cosines": None,
