@@ -26,6 +26,18 @@ def _vector(name: str, value: Any, length: int, dtype: type = float) -> np.ndarr
     return array
 
 
+def commanded_angles(
+    q: np.ndarray, action: np.ndarray, max_step: float, q_low: np.ndarray, q_high: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The joint angles (rad) an action commands from ``q`` (rad): each joint's action
+    clipped to [-1, 1] times ``max_step`` (rad), the target then clipped to [q_low,
+    q_high]; and the mask of the joints a limit cut. The rule of every pkm-gym env and of
+    the hardware boundary; works on batches (rows of arms)."""
+    target = q + np.minimum(np.maximum(action, -1.0), 1.0) * max_step
+    limited = np.minimum(np.maximum(target, q_low), q_high)
+    return limited, limited != target
+
+
 @dataclass(frozen=True, eq=False)
 class ServoSpec:
     """An arm and a camera as a controller sees them.

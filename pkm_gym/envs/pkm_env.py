@@ -26,7 +26,7 @@ from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.scene_render import SceneRenderer
 from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
 from pkm_gym.envs.task_camera import TaskCamera
-from pkm_gym.measurement import ServoSpec
+from pkm_gym.measurement import ServoSpec, commanded_angles
 from pkm_gym.registry import EYE_TO_HAND, get_view
 from pkm_gym.robots import get_robot
 from pkm_gym.sensor import Sensor, tracked_points
@@ -310,9 +310,10 @@ class PKMEnv(gym.Env, EzPickle):
         n = self.n_joints
         kinematic = self.options.control == "kinematic"
         commanded = self.data.qpos if kinematic else self.data.ctrl
-        target = commanded[:n] + np.minimum(np.maximum(action, -1.0), 1.0) * self.max_step
-        limited = np.minimum(np.maximum(target, self._active_low), self._active_high)
-        clipped = bool((limited != target).any())
+        limited, cut = commanded_angles(
+            commanded[:n], action, self.max_step, self._active_low, self._active_high
+        )
+        clipped = bool(cut.any())
         commanded[:n] = limited
         if kinematic:
             mujoco.mj_kinematics(self.model, self.data)

@@ -27,6 +27,7 @@ from pkm_gym.assets import load_model
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
+from pkm_gym.measurement import commanded_angles
 from pkm_gym.registry import MAX_EPISODE_STEPS, get_view
 from pkm_gym.robots import get_robot
 from pkm_gym.sensor import Sensor, tracked_points
@@ -231,13 +232,14 @@ class PKMVectorEnv(VectorEnv):
         if resetting.any():
             self._new_tasks(np.flatnonzero(resetting), {})
         n = self.n_joints
-        target = self.q[:, :n] + np.minimum(np.maximum(actions, -1.0), 1.0) * self.options.max_step
-        limited = np.minimum(np.maximum(target, self._low), self._high)
+        limited, cut = commanded_angles(
+            self.q[:, :n], actions, self.options.max_step, self._low, self._high
+        )
         moving = ~resetting
         self.q[moving, :n] = limited[moving]
         self.steps[moving] += 1
         obs, info = self._observe()
-        info["joint_limit"] = moving & np.any(limited != target, axis=1)
+        info["joint_limit"] = moving & cut.any(axis=1)
         failed = info["failure"] != None  # noqa: E711  (elementwise on an object array)
         terminated = moving & (failed | (self.options.terminate_on_success & info["is_success"]))
         truncated = moving & (self.steps >= self.max_episode_steps)

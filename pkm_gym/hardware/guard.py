@@ -7,13 +7,15 @@ from __future__ import annotations
 import numpy as np
 
 from pkm_gym.hardware.protocols import JointArm
+from pkm_gym.measurement import commanded_angles
 
 
 class LimitedArm:
     """``arm`` behind its limits. ``command(action)`` takes a controller's action
     (action 1 = ``max_step`` rad, as in the envs) and sends the arm the displacement that
-    stays within the step bound and the joint limits, the envs' rule: each joint's action
-    clipped to [-1, 1], then the target clipped to [q_low, q_high]. ``refusals`` counts
+    stays within the step bound and the joint limits, the envs' rule
+    (``measurement.commanded_angles``): each joint's action clipped to [-1, 1], then the
+    target clipped to [q_low, q_high]. ``refusals`` counts
     non-finite commands (sent as no motion), ``clipped`` commands cut at a limit."""
 
     def __init__(self, arm: JointArm) -> None:
@@ -41,9 +43,8 @@ class LimitedArm:
             raise ValueError(f"an action for {self.q_low.size} joints, got shape {action.shape}")
         if not np.all(np.isfinite(action)):
             return np.zeros_like(q), False
-        target = q + np.clip(action, -1.0, 1.0) * self.max_step
-        inside = np.clip(target, self.q_low, self.q_high)
-        return inside - q, bool(np.any(inside != target))
+        inside, cut = commanded_angles(q, action, self.max_step, self.q_low, self.q_high)
+        return inside - q, bool(cut.any())
 
     def command(self, action: np.ndarray) -> np.ndarray:
         """Move the arm for ``action`` within its limits; the displacement sent, rad."""
