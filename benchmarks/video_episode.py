@@ -14,6 +14,7 @@ import numpy as np
 from pkm_gym.benchmarks.episode import Episode, make_controller
 from pkm_gym.benchmarks.suites import Suite
 
+from pkm_gym.camera import PinholeCamera
 from pkm_gym.overlay import draw_features
 from pkm_gym.registry import SCENE_CAMERA
 from pkm_gym.video import crop, paced, side_by_side, strip, titled, write_video
@@ -33,30 +34,24 @@ def _arm_geoms(model: mujoco.MjModel) -> np.ndarray:
 
 
 def _project(
-    model: mujoco.MjModel, data: mujoco.MjData, camera: int, points: np.ndarray, size
+    model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray, size: tuple[int, int]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel positions (n, 2) of world ``points`` (n, 3) in MuJoCo camera ``camera`` of a
+    """Pixel positions (n, 2) of world ``points`` (n, 3) in the scene camera of a
     ``size`` = (width, height) frame, and the px per metre at each point's depth."""
-    width, height = size
-    rotation = data.cam_xmat[camera].reshape(3, 3)  # columns: camera x right, y up, z back
-    local = (points - data.cam_xpos[camera]) @ rotation
-    depth = np.maximum(-local[:, 2], 1e-6)
-    focal = 0.5 * height / np.tan(np.radians(model.cam_fovy[camera]) / 2)
-    pixels = np.column_stack(
-        [width / 2 + focal * local[:, 0] / depth, height / 2 - focal * local[:, 1] / depth]
-    )
-    return pixels, focal / depth
+    camera = PinholeCamera.from_mujoco(model, data, SCENE_CAMERA, *size)
+    local = camera.to_camera(points)
+    local[:, 2] = np.maximum(local[:, 2], 1e-6)  # depth, m
+    return camera.project_camera_points(local), camera.f / local[:, 2]
 
 
 def scene_box(base: Any, size: tuple[int, int]) -> tuple[int, int, int, int]:
     """The part (left, top, right, bottom px) of the scene camera's ``size`` frame that
     holds the arm at its start and at its goal with a margin, in the frame's aspect."""
     model = base.model
-    camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, SCENE_CAMERA)
     geoms = _arm_geoms(model)
     corners = []
     for data in (base.data, base._goal_data):
-        centres, scale = _project(model, data, camera, data.geom_xpos[geoms], size)
+        centres, scale = _project(model, data, data.geom_xpos[geoms], size)
         reach = (scale * model.geom_rbound[geoms])[:, None]
         corners += [centres - reach, centres + reach]
     points = np.vstack(corners)
