@@ -99,17 +99,43 @@ def test_shipped_models_hold_no_pickle_and_load_without_unpickling(monkeypatch) 
         assert controllers.make(f"sb3:{name}", env).policy is not None
 
 
+#: How far (absolute, in action units of [-1, 1]) a network's float32 action may differ
+#: from one recorded on another machine: torch picks its matrix kernels by CPU (AVX2,
+#: AVX-512) and thread count, and their sums round differently (1.2e-7 to 6e-7 seen
+#: between two x86-64 CPUs), so bit-for-bit equality holds only on the recording CPU.
+#: A converted model with a wrong weight, or a wrong normaliser, is off by far more.
+KERNEL_TOLERANCE = 1e-5
+
+
 @pytest.mark.parametrize("name", CONVERTED)
 def test_shipped_models_act_as_the_original_zips(name) -> None:
     """Reference actions of the SB3 zips the models were trained to, recorded on these
-    observations before the zips were converted and removed."""
+    observations before the zips were converted and removed; equal within float32
+    kernel rounding (``KERNEL_TOLERANCE``)."""
     reference = np.load(REFERENCE)
     controller = controllers.make(f"sb3:{name}", env_of(name))
     expected = reference[f"{name}/actions"]
     assert len(expected) >= 10
     for index, action in enumerate(expected):
         obs = {key: reference[f"{name}/{key}"][index] for key in OBS_KEYS}
-        np.testing.assert_array_equal(controller.act_batch(obs), action)
+        np.testing.assert_allclose(controller.act_batch(obs), action, rtol=0, atol=KERNEL_TOLERANCE)
+
+
+def test_the_kernel_tolerance_catches_a_changed_weight() -> None:
+    """The tolerance is far below what a wrong model gives: the first layer of the
+    3-joint SAC actor scaled by 1 % moves some reference action by ten times it."""
+    import torch
+
+    reference = np.load(REFERENCE)
+    controller = controllers.make(f"sb3:{SAC_3J}", env_of(SAC_3J))
+    with torch.no_grad():
+        weight = next(controller.policy.actor.parameters())
+        weight *= 1.01
+    moved = 0.0
+    for index, action in enumerate(reference[f"{SAC_3J}/actions"]):
+        obs = {key: reference[f"{SAC_3J}/{key}"][index] for key in OBS_KEYS}
+        moved = max(moved, float(np.abs(controller.act_batch(obs) - action).max()))
+    assert moved > 10 * KERNEL_TOLERANCE
 
 
 def test_doctored_zip_is_refused_unless_trusted_and_never_run(tmp_path, marker) -> None:
