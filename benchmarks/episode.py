@@ -12,7 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from pkm_gym.benchmarks.step_log import StepLog
-from pkm_gym.controllers.registry import SB3_PREFIX
+from pkm_gym.controllers.registry import LEARNED_PREFIXES, SB3_PREFIX
 from pkm_gym.controllers.shipped_models import NAME
 
 from pkm_gym import controllers
@@ -91,8 +91,8 @@ def make_measuring_controller(
     spec: str, servo_spec: ServoSpec, learned_env: Callable[[], gym.Env]
 ) -> controllers.Controller:
     """The controller of ``spec`` built from ``servo_spec`` alone, for measurements that
-    hold no privileged info (a step log, a real or a simulated arm); a learned policy
-    from ``learned_env()``, the env it was trained for. ValueError for a controller that
+    hold no privileged info (a step log, a real or a simulated arm); a learned policy or
+    Jacobian from ``learned_env()``, the env it was trained for. ValueError for a controller that
     reads privileged info."""
     name, params = parse_controller(spec)
     if reads_privileged(spec):
@@ -100,7 +100,7 @@ def make_measuring_controller(
             f"{name} reads the simulator's privileged info, which measurements from a step "
             "log or an arm do not hold"
         )
-    if name.startswith(SB3_PREFIX):
+    if name.startswith(LEARNED_PREFIXES):
         return controllers.make(name, learned_env(), **params)
     return controllers.make(name, servo_spec, **params)
 

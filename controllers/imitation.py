@@ -280,6 +280,7 @@ def imitate(
         "labelled_states": rows[-1][1],
         "wall_s": round(wall_s, 2),
         "final_eval": dict(zip(CURVE_COLUMNS, rows[-1], strict=True)),
+        "eval_seed": EVAL_SEED,
         "command": command,
         "versions": _versions(),
         "machine": machine,

@@ -9,11 +9,8 @@ but for those of the task (``FREE_OPTIONS``)."""
 
 from __future__ import annotations
 
-import dataclasses
-import inspect
 import json
 import pickle
-import warnings
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -29,6 +26,7 @@ from pkm_gym.controllers.policy_files import (
     load_policy,
 )
 from pkm_gym.controllers.shipped_models import resolve_model
+from pkm_gym.controllers.training_env import TRAINING_FILE, check_training_env
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
@@ -39,7 +37,6 @@ from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 
 from pkm_gym.envs.observation_codec import observation_from
-from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.spaces import ERROR_BOUND, error_observation
 from pkm_gym.measurement import Measurement
 
@@ -47,39 +44,12 @@ from pkm_gym.measurement import Measurement
 ZIP_FILE = "model.zip"
 #: Statistics of a VecNormalize wrapper saved beside ``model.zip``: ``model_vecnormalize.pkl``.
 VECNORMALIZE_SUFFIX = "_vecnormalize.pkl"
-#: What ``pkm-gym train`` records about the run, the env id and kwargs among it.
-TRAINING_FILE = "training.json"
 #: Each algorithm by the base class of the policies it saves.
 ALGORITHM_OF_POLICY: tuple[tuple[type[BasePolicy], type[BaseAlgorithm]], ...] = (
     (SACPolicy, SAC),
     (TD3Policy, TD3),
     (ActorCriticPolicy, PPO),
 )
-#: Env options that a policy may run with other values of than it was trained with: the
-#: task distribution and its scoring, noise, rendering and privileged info. Every other
-#: option (robot, camera, joints, features, landmarks, control, image size, step size)
-#: sets what the policy sees or what its action does, and must match.
-FREE_OPTIONS = frozenset(
-    {
-        "start_within_rad",
-        "success_px",
-        "reward",
-        "terminate_on_success",
-        "margin_px",
-        "pixel_noise",
-        "camera_jitter_m",
-        "camera_jitter_rad",
-        "render_mode",
-        "render_camera",
-        "render_overlay",
-        "privileged_info",
-    }
-)
-#: Options whose part of the observation the controller computes from the rest when
-#: the env lacks it: ``error_obs`` (``obs["error"]`` from the achieved and desired goal).
-DERIVED_OPTIONS = frozenset({"error_obs"})
-#: Keyword arguments of ``gymnasium.make`` itself, not options of the env.
-MAKE_ARGUMENTS = frozenset(inspect.signature(gym.make).parameters) - {"id", "kwargs"}
 TRUST_HINT = "load it only from a source you trust, with --trust-model (python: trust=True)"
 
 
@@ -144,43 +114,6 @@ def load_vecnormalize(model_path: str | Path) -> VecNormalize | None:
     if not isinstance(statistics, VecNormalize):
         raise ValueError(f"{path} holds a {type(statistics).__name__}, not VecNormalize")
     return statistics
-
-
-def _settings(env_id: str, kwargs: dict[str, Any]) -> dict[str, Any]:
-    """The options, defaults included, that ``gymnasium.make(env_id, **kwargs)`` builds
-    its env with, as JSON values, less the ``FREE_OPTIONS``."""
-    given = {key: value for key, value in kwargs.items() if key not in MAKE_ARGUMENTS}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)  # records keep renamed options
-        options = EnvOptions.from_kwargs(**{**gym.spec(env_id).kwargs, **given})
-    settings = json.loads(json.dumps(dataclasses.asdict(options)))
-    skipped = FREE_OPTIONS | DERIVED_OPTIONS
-    return {key: value for key, value in settings.items() if key not in skipped}
-
-
-def check_training_env(record_path: Path, env: gym.Env) -> None:
-    """ValueError unless ``env`` has the id of the env recorded in ``record_path`` (a
-    ``training.json``) and the same options, but for the ``FREE_OPTIONS``."""
-    try:
-        record = json.loads(record_path.read_text())
-        trained_id, trained_kwargs = record["env_id"], dict(record.get("env_kwargs", {}))
-    except (OSError, ValueError, TypeError, KeyError) as error:
-        raise ValueError(f"cannot read the env id and kwargs in {record_path}: {error}") from error
-    model = record_path.parent
-    if env.spec is None:
-        raise ValueError(f"the model at {model} runs only on an env made with gymnasium.make")
-    if trained_id != env.spec.id:
-        raise ValueError(f"the model at {model} was trained on {trained_id}, not {env.spec.id}")
-    try:
-        trained = _settings(trained_id, trained_kwargs)
-    except Exception as error:  # gymnasium's errors for unregistered ids; bad options
-        raise ValueError(f"{record_path}: not the options of {trained_id}: {error}") from error
-    running = _settings(env.spec.id, env.spec.kwargs)
-    differ = sorted(key for key in trained if trained[key] != running.get(key))
-    if differ:
-        was = ", ".join(f"{key}={trained.get(key)!r}" for key in differ)
-        has = ", ".join(f"{key}={running.get(key)!r}" for key in differ)
-        raise ValueError(f"the model at {model} was trained with {was}; this env has {has}")
 
 
 Normalizer = ObservationNormalizer | VecNormalize

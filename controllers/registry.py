@@ -1,5 +1,6 @@
-"""Build controllers by name: ``make("pkm", env, law="gradient")``, or a trained
-stable-baselines3 policy with ``make("sb3:NAME", env)`` or ``make("sb3:PATH", env)``."""
+"""Build controllers by name: ``make("pkm", env, law="gradient")``, a trained
+stable-baselines3 policy with ``make("sb3:NAME", env)`` or ``make("sb3:PATH", env)``, or
+a learned Jacobian with ``make("jacobian-net:NAME", env)`` or ``"jacobian-net:PATH"``."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pkm_gym.controllers.broyden import BroydenController
 from pkm_gym.controllers.extras import require_extra
 from pkm_gym.controllers.ibvs import IBVSExactController, IBVSGoalController
 from pkm_gym.controllers.ibvs_calibrated import IBVSCalibratedController
+from pkm_gym.controllers.jacobian_net import LearnedJacobianController
 from pkm_gym.controllers.pkm import PKMController
 
 from pkm_gym.measurement import ServoSpec
@@ -38,12 +40,15 @@ def parameters(name: str) -> list[str]:
 
 def _lookup(name: str) -> type[Controller]:
     if name not in CONTROLLERS:
-        valid = ", ".join([*sorted(CONTROLLERS), f"{SB3_PREFIX}PATH"])
+        valid = ", ".join([*sorted(CONTROLLERS), f"{SB3_PREFIX}PATH", f"{JACOBIAN_PREFIX}PATH"])
         raise ValueError(f"unknown controller {name!r}; valid: {valid}")
     return CONTROLLERS[name]
 
 
 SB3_PREFIX = "sb3:"
+JACOBIAN_PREFIX = "jacobian-net:"
+#: Controllers loaded from a trained model, built from the env they were trained for.
+LEARNED_PREFIXES = (SB3_PREFIX, JACOBIAN_PREFIX)
 #: How each annotated type of a constructor parameter is named in errors.
 KIND_NAMES = {bool: "true or false", int: "an integer", float: "a finite number", str: "text"}
 
@@ -70,27 +75,33 @@ def _check_values(name: str, cls: type[Controller], params: dict[str, Any]) -> N
             raise ValueError(f"{name}: {key}={value!r} is not valid: must be {allowed}")
 
 
+def _check_known(label: str, params: dict[str, Any], valid: list[str]) -> None:
+    """ValueError naming the parameters not in ``valid``, and the valid ones."""
+    unknown = set(params) - set(valid)
+    if unknown:
+        raise ValueError(f"unknown parameters {sorted(unknown)} for {label}; valid: {valid}")
+
+
 def make(name: str, spec_or_env: ServoSpec | gym.Env, **params: Any) -> Controller:
     """The controller ``name`` for an arm and camera (a ``ServoSpec``, or a pkm-gym env,
     which has one); ValueError for unknown names, parameters or values of the wrong type.
     ``"sb3:NAME"`` loads the shipped model NAME (``controllers.shipped_models``) and
     ``"sb3:PATH"`` a model of one's own: a folder that ``pkm-gym train --out`` wrote, or
-    with ``trust=True`` a pickle-based SB3 file; both need the env they run on."""
+    with ``trust=True`` a pickle-based SB3 file; ``"jacobian-net:NAME"`` or
+    ``"jacobian-net:PATH"`` a learned Jacobian (``jacobian_net``); all need the env they
+    run on."""
     if name.startswith(SB3_PREFIX):
         require_extra("rl", f"controller {name!r}")
         from pkm_gym.controllers.learned import SB3Policy
 
-        valid = ["deterministic", "trust"]
-        unknown = set(params) - set(valid)
-        if unknown:
-            raise ValueError(f"unknown parameters {sorted(unknown)} for sb3; valid: {valid}")
+        _check_known("sb3", params, ["deterministic", "trust"])
         _check_values(name, SB3Policy, params)
         return SB3Policy(spec_or_env, name[len(SB3_PREFIX) :], **params)
+    if name.startswith(JACOBIAN_PREFIX):
+        _check_known("jacobian-net", params, ["gain", "damping"])
+        _check_values(name, LearnedJacobianController, params)
+        return LearnedJacobianController(spec_or_env, name[len(JACOBIAN_PREFIX) :], **params)
     cls = _lookup(name)
-    unknown = set(params) - set(parameters(name))
-    if unknown:
-        raise ValueError(
-            f"unknown parameters {sorted(unknown)} for {name!r}; valid: {parameters(name)}"
-        )
+    _check_known(repr(name), params, parameters(name))
     _check_values(name, cls, params)
     return cls(spec_or_env, **params)

@@ -363,6 +363,8 @@ def _train(args: argparse.Namespace) -> int:
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", "0")
     if args.algo in ("dagger", "bc"):
         return _imitate(args, suite.env_id, suite.env_kwargs)
+    if args.algo == "jacobian":
+        return _teach_jacobian(args, suite.env_id, suite.env_kwargs)
     result = train(
         args.algo,
         suite.env_id,
@@ -376,6 +378,23 @@ def _train(args: argparse.Namespace) -> int:
         command="pkm-gym " + shlex.join(sys.argv[1:]),
     )
     print(json.dumps({k: str(v) for k, v in vars(result).items()}, indent=2))
+    return 0
+
+
+def _teach_jacobian(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
+    """A learned Jacobian (controllers/jacobian_training.py) from ``--steps`` random moves
+    of ``--num-envs`` arms (default 1024)."""
+    import shlex
+
+    from pkm_gym.controllers.jacobian_training import JacobianConfig, teach_jacobian
+
+    arms = args.num_envs if args.num_envs > 1 else JacobianConfig.arms
+    config = JacobianConfig(moves=args.steps, arms=arms)
+    command = "pkm-gym " + shlex.join(sys.argv[1:])
+    record = teach_jacobian(
+        env_id, env_kwargs, args.out, config, args.seed, command, progress=not args.quiet
+    )
+    print(json.dumps({"out": str(args.out), **record["final_check"]}, indent=2))
     return 0
 
 
@@ -575,10 +594,11 @@ def build_parser() -> argparse.ArgumentParser:
     train = commands.add_parser("train", help="train a stable-baselines3 policy on an env")
     train.add_argument(
         "--algo",
-        choices=("sac", "ppo", "dagger", "bc"),
+        choices=("sac", "ppo", "dagger", "bc", "jacobian"),
         required=True,
         help="sac, ppo: stable-baselines3 reinforcement learning; dagger, bc: imitation "
-        "of the pkm controller (DAgger, or behaviour cloning)",
+        "of the pkm controller (DAgger, or behaviour cloning); jacobian: a network J(q) "
+        "learned from random moves (--steps of them), run as jacobian-net:DIR",
     )
     _add_env_arguments(train, seeds=False)
     train.add_argument("--steps", type=int, required=True, help="env steps to train for")
