@@ -3,8 +3,6 @@ reports about it."""
 
 from __future__ import annotations
 
-import json
-import re
 import time
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -12,34 +10,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from pkm_gym.benchmarks.step_log import StepLog
-from pkm_gym.controllers.registry import LEARNED_PREFIXES, SB3_PREFIX
+from pkm_gym.controllers.registry import LEARNED_PREFIXES, SB3_PREFIX, parse_controller
 from pkm_gym.controllers.shipped_models import NAME
 
 from pkm_gym import controllers
 from pkm_gym.measurement import ServoSpec
-
-_SPEC = re.compile(r"^(?P<name>[^\[\]]+)(\[(?P<params>.*)\])?$")
-
-
-def parse_controller(spec: str) -> tuple[str, dict[str, Any]]:
-    """``"pkm[law=gradient,gain=0.5]"`` -> ("pkm", {"law": "gradient", "gain": 0.5}).
-    Values are read as JSON where they parse (numbers, true/false), else as text; a
-    parameter without a name or given twice is refused."""
-    match = _SPEC.match(spec.strip())
-    if match is None:
-        raise ValueError(f"controller spec {spec!r} is not NAME or NAME[key=value,...]")
-    params: dict[str, Any] = {}
-    for item in filter(None, (match["params"] or "").split(",")):
-        key, sep, value = (part.strip() for part in item.partition("="))
-        if not sep or not key:
-            raise ValueError(f"controller parameter {item!r} in {spec!r} is not key=value")
-        if key in params:
-            raise ValueError(f"controller parameter {key!r} given twice in {spec!r}")
-        try:
-            params[key] = json.loads(value)
-        except json.JSONDecodeError:
-            params[key] = value
-    return match["name"].strip(), params
 
 
 def split_controller_list(text: str) -> list[str]:
@@ -77,8 +52,8 @@ def trusted(spec: str) -> str:
 
 
 def make_controller(spec: str, env: gym.Env) -> controllers.Controller:
-    name, params = parse_controller(spec)
-    return controllers.make(name, env, **params)
+    """The controller of ``spec`` (``controllers.make``) for ``env``."""
+    return controllers.make(spec, env)
 
 
 def reads_privileged(spec: str) -> bool:

@@ -1,11 +1,14 @@
-"""Build controllers by name: ``make("pkm", env, law="gradient")``, a trained
-stable-baselines3 policy with ``make("sb3:NAME", env)`` or ``make("sb3:PATH", env)``, or
-a learned Jacobian with ``make("jacobian-net:NAME", env)`` or ``"jacobian-net:PATH"``."""
+"""Build controllers by name: ``make("pkm", env, law="gradient")`` or, as on the command
+line, ``make("pkm[law=gradient]", env)``; a trained stable-baselines3 policy with
+``make("sb3:NAME", env)`` or ``make("sb3:PATH", env)``, or a learned Jacobian with
+``make("jacobian-net:NAME", env)`` or ``"jacobian-net:PATH"``."""
 
 from __future__ import annotations
 
 import inspect
+import json
 import math
+import re
 import typing
 from typing import Any
 
@@ -53,6 +56,30 @@ LEARNED_PREFIXES = (SB3_PREFIX, JACOBIAN_PREFIX)
 KIND_NAMES = {bool: "true or false", int: "an integer", float: "a finite number", str: "text"}
 
 
+_SPEC = re.compile(r"^(?P<name>[^\[\]]+)(\[(?P<params>.*)\])?$")
+
+
+def parse_controller(spec: str) -> tuple[str, dict[str, Any]]:
+    """``"pkm[law=gradient,gain=0.5]"`` -> ("pkm", {"law": "gradient", "gain": 0.5}).
+    Values are read as JSON where they parse (numbers, true/false), else as text; a
+    parameter without a name or given twice is refused."""
+    match = _SPEC.match(spec.strip())
+    if match is None:
+        raise ValueError(f"controller spec {spec!r} is not NAME or NAME[key=value,...]")
+    params: dict[str, Any] = {}
+    for item in filter(None, (match["params"] or "").split(",")):
+        key, sep, value = (part.strip() for part in item.partition("="))
+        if not sep or not key:
+            raise ValueError(f"controller parameter {item!r} in {spec!r} is not key=value")
+        if key in params:
+            raise ValueError(f"controller parameter {key!r} given twice in {spec!r}")
+        try:
+            params[key] = json.loads(value)
+        except json.JSONDecodeError:
+            params[key] = value
+    return match["name"].strip(), params
+
+
 def _fits(value: Any, kind: Any) -> bool:
     if kind is type(None):
         return value is None
@@ -85,11 +112,21 @@ def _check_known(label: str, params: dict[str, Any], valid: list[str]) -> None:
 def make(name: str, spec_or_env: ServoSpec | gym.Env, **params: Any) -> Controller:
     """The controller ``name`` for an arm and camera (a ``ServoSpec``, or a pkm-gym env,
     which has one); ValueError for unknown names, parameters or values of the wrong type.
-    ``"sb3:NAME"`` loads the shipped model NAME (``controllers.shipped_models``) and
-    ``"sb3:PATH"`` a model of one's own: a folder that ``pkm-gym train --out`` wrote, or
-    with ``trust=True`` a pickle-based SB3 file; ``"jacobian-net:NAME"`` or
-    ``"jacobian-net:PATH"`` a learned Jacobian (``jacobian_net``); all need the env they
-    run on."""
+    ``name`` may carry parameters as on the command line, ``"pkm[law=gradient]"``
+    (``parse_controller``), beside or instead of keyword arguments; a parameter given
+    both ways is refused. ``"sb3:NAME"`` loads the shipped model NAME
+    (``controllers.shipped_models``) and ``"sb3:PATH"`` a model of one's own: a folder
+    that ``pkm-gym train --out`` wrote, or with ``trust=True`` a pickle-based SB3 file;
+    ``"jacobian-net:NAME"`` or ``"jacobian-net:PATH"`` a learned Jacobian
+    (``jacobian_net``); all need the env they run on."""
+    spec = name
+    name, given = parse_controller(spec)
+    both = sorted(set(given) & set(params))
+    if both:
+        raise ValueError(
+            f"controller parameter {both[0]!r} given both in {spec!r} and as a keyword argument"
+        )
+    params = {**given, **params}
     if name.startswith(SB3_PREFIX):
         require_extra("rl", f"controller {name!r}")
         from pkm_gym.controllers.learned import SB3Policy

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 from conftest import decode_video
-from pkm_gym.benchmarks.episode import parse_controller, split_controller_list
+from pkm_gym.benchmarks.episode import split_controller_list
 from pkm_gym.benchmarks.records import EPISODES, TIMING_FIELDS, read_records
 from pkm_gym.benchmarks.session import bench
 from pkm_gym.benchmarks.suites import Suite, ad_hoc_suite, get_suite, parse_seeds
@@ -40,19 +40,12 @@ SMALL = Suite(
 )
 
 
-def test_controller_specs_parse() -> None:
-    assert parse_controller("pkm") == ("pkm", {})
-    assert parse_controller("pkm[law=gradient,gain=0.5,reexplore=false]") == (
-        "pkm",
-        {"law": "gradient", "gain": 0.5, "reexplore": False},
-    )
+def test_controller_lists_split() -> None:
     assert split_controller_list("pkm[law=gradient,gain=2],broyden, sb3:a/b.zip") == [
         "pkm[law=gradient,gain=2]",
         "broyden",
         "sb3:a/b.zip",
     ]
-    with pytest.raises(ValueError, match="not key=value"):
-        parse_controller("pkm[gradient]")
 
 
 def test_seeds_and_ad_hoc_suites_parse() -> None:

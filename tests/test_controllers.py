@@ -17,6 +17,7 @@ from pkm_gym.controllers.kalman import (
     FeatureJacobianFilter,
     transition_matrix,
 )
+from pkm_gym.controllers.registry import parse_controller
 from pkm_gym.controllers.step_laws import (
     centring_operator,
     gauss_newton_step,
@@ -186,6 +187,31 @@ def test_make_rejects_unknown_names_and_parameters() -> None:
         controllers.make("pkm", make_env(PUMA_E2H, n_joints=3), split=True)
     with pytest.raises(ValueError, match="not a pkm-gym env"):
         controllers.make("pkm", gym.make("CartPole-v1"))
+
+
+def test_controller_specs_parse() -> None:
+    assert parse_controller("pkm") == ("pkm", {})
+    assert parse_controller("pkm[law=gradient,gain=0.5,reexplore=false]") == (
+        "pkm",
+        {"law": "gradient", "gain": 0.5, "reexplore": False},
+    )
+    assert parse_controller("jacobian-net:a/b[gain=0.5]") == ("jacobian-net:a/b", {"gain": 0.5})
+    with pytest.raises(ValueError, match="not key=value"):
+        parse_controller("pkm[gradient]")
+
+
+def test_make_takes_the_command_lines_spelling_and_keywords() -> None:
+    env = make_env(PUMA_E2H)
+    assert controllers.make("pkm[law=gradient]", env).law == "gradient"
+    both = controllers.make("pkm[law=gradient]", env, gain=0.5)
+    assert (both.law, both.nominal_gain) == ("gradient", 0.5)
+    assert controllers.make("pkm", env, law="gradient").law == "gradient"
+    with pytest.raises(ValueError, match="'law' given both in 'pkm\\[law=gradient\\]'"):
+        controllers.make("pkm[law=gradient]", env, law="gauss-newton")
+    with pytest.raises(ValueError, match="unknown parameters \\['bogus'\\]"):
+        controllers.make("pkm[bogus=1]", env)
+    with pytest.raises(ValueError, match="unknown parameters \\['bogus'\\] for jacobian-net"):
+        controllers.make("jacobian-net:nowhere[bogus=1]", env)
 
 
 def test_oracles_need_privileged_info() -> None:

@@ -13,7 +13,7 @@ import numpy as np
 from tqdm import tqdm
 
 from pkm_gym import controllers
-from pkm_gym.benchmarks.episode import make_measuring_controller, parse_controller
+from pkm_gym.benchmarks.episode import make_measuring_controller
 from pkm_gym.benchmarks.records import EPISODES, RecordWriter
 from pkm_gym.benchmarks.suites import Suite
 from pkm_gym.hardware.dry_run import DryRunArm
@@ -100,7 +100,6 @@ def camera_session(
 ) -> dict[str, Any]:
     """One episode of ``controller_spec`` on the frames of ``source`` towards the markers
     of ``goal_image``, the arm a dry run; the record is appended to ``out/episodes.jsonl``."""
-    name, params = parse_controller(controller_spec)
     goal = detect_goal(read_image(goal_image), n_points)
     frames = open_frames(source)
     first = next(frames, None)
@@ -113,7 +112,7 @@ def camera_session(
         yield from frames
 
     camera = MarkerFeatures(chained(), n_points, (width, height))
-    controller = controllers.make(name, servo_spec(arm, camera), **params)
+    controller = controllers.make(controller_spec, servo_spec(arm, camera))
     viewer = FrameViewer(out / FRAMES, window)
     out.mkdir(parents=True, exist_ok=True)
     record = servo(
