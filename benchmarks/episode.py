@@ -94,6 +94,18 @@ def step_times(
     }
 
 
+def final_pose_error(info: dict[str, Any]) -> dict[str, float | None]:
+    """A record's final pose error fields from the env's last ``info``: the hand's
+    position error (mm) and orientation error (deg) from its goal pose, eye-in-hand the
+    wrist camera's (``privileged_pose_error``, analysis only); None without privileged
+    info."""
+    error = info.get("privileged_pose_error")
+    return {
+        "final_position_error_mm": None if error is None else 1000.0 * float(error[0]),
+        "final_orientation_error_deg": None if error is None else float(np.degrees(error[1])),
+    }
+
+
 def _cosine(a: np.ndarray, b: np.ndarray) -> float | None:
     norms = float(np.linalg.norm(a) * np.linalg.norm(b))
     return float(a @ b / norms) if norms > 0 else None
@@ -169,20 +181,21 @@ class Episode:
 
     def record(self) -> dict[str, Any]:
         """Success, iterations (env steps, exploration included), final RMS pixel error,
-        joint path length (rad, sum of |dq|_2), failure reason (the env's, or "timeout"
-        when truncated), mean wall time per step (ms): the controller's ``act``, the env's
-        step with its decoding into a measurement, the part of that step spent on the
-        privileged analysis (the exact Jacobian and pose error the harness asks for), and
-        act plus step; per-step RMS error (px, from the start), the controller's phase at
-        each step, and, where the controller
-        estimates a Jacobian, the per-step cosine between its estimate and the exact one
-        along the step direction; with ``keep_tangents`` also the estimated and exact
-        directional derivatives J u (px/rad) for the report's Figure 3.4."""
+        final pose error (``final_pose_error``: mm, deg), joint path length (rad, sum of
+        |dq|_2), failure reason (the env's, or "timeout" when truncated), mean wall time
+        per step (ms): the controller's ``act``, the env's step with its decoding into a
+        measurement, the part of that step spent on the privileged analysis (the exact
+        Jacobian and pose error the harness asks for), and act plus step; per-step RMS
+        error (px, from the start), the controller's phase at each step, and, where the
+        controller estimates a Jacobian, the per-step cosine between its estimate and the
+        exact one along the step direction; with ``keep_tangents`` also the estimated and
+        exact directional derivatives J u (px/rad) for the report's Figure 3.4."""
         info = self.info
         record: dict[str, Any] = {
             "success": bool(info["is_success"]),
             "iterations": self.iterations,
             "final_px": float(info["rms_px"]),
+            **final_pose_error(info),
             "joint_path_rad": self.path_length,
             "failure": info["failure"] or (None if info["is_success"] else "timeout"),
             **step_times(

@@ -47,9 +47,10 @@ class PKMEnv(gym.Env, EzPickle):
     -1 until success (``"sparse"``). ``info`` carries pixel features and goal,
     ``hidden`` (points not detected this frame, holding their last value), ``rms_px``,
     ``is_success``, ``failure`` and, named as privileged (analysis and the baselines
-    that need them only), the exact feature Jacobian (px/rad), q, pose error and, at
-    reset, the camera's nominal calibration (``envs.task_camera``). ``servo_spec`` is
-    the arm and camera as a controller sees them (``pkm_gym.measurement``).
+    that need them only), the exact feature Jacobian (px/rad), q, pose error (m, rad;
+    the hand's, eye-in-hand the wrist camera's) and, at reset, the camera's nominal
+    calibration (``envs.task_camera``). ``servo_spec`` is the arm and camera as a
+    controller sees them (``pkm_gym.measurement``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1 / STEP_SECONDS))}
@@ -85,6 +86,8 @@ class PKMEnv(gym.Env, EzPickle):
         self.hidden_groups = points.hidden_groups
         self.point_names = list(points.sites)
         self.cameras = TaskCamera(self.model, self.sensor.cam_id, self.view == EYE_TO_HAND, opts)
+        #: Whose pose error ``privileged_pose_error`` is: the hand's (None) or the camera's.
+        self._pose_camera = None if self.view == EYE_TO_HAND else self.sensor.cam_id
         self._lost = LostCounter(self.n_points, opts.lost_steps)
         self.active = np.array(self.task.active)
         self.held_q = np.array(self.task.held_q)
@@ -238,7 +241,8 @@ class PKMEnv(gym.Env, EzPickle):
             info["privileged_jacobian"] = self.feature_jacobian(q)
             info["privileged_q"] = q[self.active]
             info["privileged_q_goal"] = self.q_goal[self.active].copy()
-            info["privileged_pose_error"] = pose_error(self.data, self._goal_data)
+            goal = self._goal_data
+            info["privileged_pose_error"] = pose_error(self.data, goal, self._pose_camera)
             self.privileged_seconds += time.perf_counter() - start
         return info
 
