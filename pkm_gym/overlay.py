@@ -12,6 +12,20 @@ from pkm_gym.registry import MARKERS
 # the gray floor and beside the light arm at normal video size.
 GHOST_RGBA = (0.35, 0.7, 1.0, 0.45)
 GHOST_EMISSION = 0.35
+#: The ghost's surfaces lie this far outside the arm's, m: where a link is at its goal
+#: (or only turned about its own axis, as the base cylinder is by joint 1) the two would
+#: otherwise share a depth and z-fight in stripes. 1 mm is about 40 times the depth
+#: buffer's resolution 2 m from the camera (24 bits, znear 0.01 m) and well under a
+#: pixel in a video frame.
+GHOST_SHELL_M = 1e-3
+#: The shapes whose size is a set of half-extents that the shell can grow.
+SOLIDS = (
+    mujoco.mjtGeom.mjGEOM_SPHERE,
+    mujoco.mjtGeom.mjGEOM_CAPSULE,
+    mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+    mujoco.mjtGeom.mjGEOM_CYLINDER,
+    mujoco.mjtGeom.mjGEOM_BOX,
+)
 
 
 def add_ghost(
@@ -21,15 +35,19 @@ def add_ghost(
     scene: mujoco.MjvScene,
 ) -> None:
     """Add the arm at ``goal_data``'s pose to ``scene`` as a translucent blue ghost (the
-    gray hand of the report's Figure 3.3, in a colour that stands out from the floor);
-    static scenery is not duplicated."""
+    gray hand of the report's Figure 3.3, in a colour that stands out from the floor),
+    each primitive grown by ``GHOST_SHELL_M`` so that it never shares a surface with the
+    arm; static scenery is not duplicated."""
     first = scene.ngeom
     mujoco.mjv_addGeoms(
         model, goal_data, option, mujoco.MjvPerturb(), mujoco.mjtCatBit.mjCAT_DYNAMIC, scene
     )
     for i in range(first, scene.ngeom):
-        scene.geoms[i].rgba[:] = GHOST_RGBA
-        scene.geoms[i].emission = GHOST_EMISSION
+        geom = scene.geoms[i]
+        geom.rgba[:] = GHOST_RGBA
+        geom.emission = GHOST_EMISSION
+        if geom.type in SOLIDS:
+            geom.size[:] += GHOST_SHELL_M
 
 
 def draw_features(
