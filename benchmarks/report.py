@@ -1,6 +1,7 @@
-"""Summaries and plots of benchmark episode records: a row per suite x controller, and
-the error, success-vs-budget, success-vs-threshold (final-step precision) and
-Jacobian-tracking (report Figure 3.4) figures."""
+"""Summaries and plots of benchmark episode records: a row per suite x controller (rates
+with their 95 % intervals, final pose errors), the paired comparisons of each suite's
+controllers, and the error, success-vs-budget, success-vs-threshold (final-step
+precision), pose-vs-threshold and Jacobian-tracking (report Figure 3.4) figures."""
 
 from __future__ import annotations
 
@@ -17,6 +18,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from pkm_gym.benchmarks.statistics import (  # noqa: E402
+    RESAMPLES,
+    PairedComparison,
+    paired_comparisons,
+    wilson_interval,
+)
 
 from pkm_gym.atomic_files import atomic_path, write_text_atomic  # noqa: E402
 
@@ -24,6 +31,25 @@ from pkm_gym.atomic_files import atomic_path, write_text_atomic  # noqa: E402
 THRESHOLDS_PX = (1.0, 2.0, 5.0, 10.0)
 #: A controller's colour in the plots: RGBA.
 Colour = tuple[float, float, float, float]
+#: The columns that are rates (fractions of the episodes), each with a 95 % interval.
+RATE_COLUMNS = (
+    "success_rate",
+    "reached_success_px",
+    *(f"final_at_{t:g}px" for t in THRESHOLDS_PX),
+)
+#: The records' final pose error fields (``episode.final_pose_error``) and their units.
+POSE_FIELDS = (
+    ("final_position_error_mm", "position", "mm"),
+    ("final_orientation_error_deg", "orientation", "deg"),
+)
+#: The pose columns: median and p90 of each pose field over the solved episodes.
+POSE_COLUMNS = [
+    f"{statistic}_solved_{name}_{unit}"
+    for _, name, unit in POSE_FIELDS
+    for statistic in ("median", "p90")
+]
+#: summary.csv's columns: the first ones as they always were, then the pose columns and
+#: the rates' interval bounds (``<rate>_low``, ``<rate>_high``).
 COLUMNS = [
     "suite",
     "controller",
@@ -42,6 +68,8 @@ COLUMNS = [
     "env_ms_per_step",
     "privileged_ms_per_step",
     "failures",
+    *POSE_COLUMNS,
+    *(f"{rate}_{bound}" for rate in RATE_COLUMNS for bound in ("low", "high")),
 ]
 
 
@@ -87,32 +115,57 @@ def precision(episodes: list[dict[str, Any]]) -> dict[str, float | None]:
     return row
 
 
+def pose_statistics(episodes: list[dict[str, Any]]) -> dict[str, float | None]:
+    """``POSE_COLUMNS``: the median and p90 of the final position (mm) and orientation
+    (deg) errors over the solved episodes that record them (None where none does, as in
+    records older than the fields)."""
+    solved = [e for e in episodes if e["success"]]
+    row: dict[str, float | None] = {}
+    for key, name, unit in POSE_FIELDS:
+        row[f"median_solved_{name}_{unit}"] = _statistic(np.median, solved, key)
+        row[f"p90_solved_{name}_{unit}"] = _statistic(
+            lambda values: np.percentile(values, 90), solved, key
+        )
+    return row
+
+
+def rate_intervals(row: dict[str, Any]) -> dict[str, float]:
+    """The 95 % Wilson interval of each rate of ``row`` (``RATE_COLUMNS``, fractions of
+    its ``episodes``): ``<rate>_low`` and ``<rate>_high``."""
+    bounds = {}
+    for rate in RATE_COLUMNS:
+        low, high = wilson_interval(round(row[rate] * row["episodes"]), row["episodes"])
+        bounds[f"{rate}_low"], bounds[f"{rate}_high"] = low, high
+    return bounds
+
+
 def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (suite, controller), in first-seen order. Iteration statistics are
-    over the successful episodes (failed ones run to the step limit or stop early)."""
+    """One row per (suite, controller), in first-seen order. Iteration and pose
+    statistics are over the successful episodes (failed ones run to the step limit or
+    stop early); every rate has its 95 % interval (``rate_intervals``)."""
     rows = []
     for (suite, controller), episodes in _groups(records).items():
         solved = [e["iterations"] for e in episodes if e["success"]]
         cosines = [c for e in episodes for c in (e["jacobian_cosines"] or []) if c is not None]
         failures = Counter(e["failure"] for e in episodes if e["failure"])
-        rows.append(
-            {
-                "suite": suite,
-                "controller": controller,
-                "episodes": len(episodes),
-                "success_rate": len(solved) / len(episodes),
-                "median_iterations": float(np.median(solved)) if solved else None,
-                "p90_iterations": float(np.percentile(solved, 90)) if solved else None,
-                **precision(episodes),
-                "median_joint_path_rad": _statistic(np.median, episodes, "joint_path_rad"),
-                "median_jacobian_cosine": float(np.median(cosines)) if cosines else None,
-                "wall_ms_per_step": _statistic(np.mean, episodes, "wall_ms_per_step"),
-                "act_ms_per_step": _statistic(np.mean, episodes, "act_ms_per_step"),
-                "env_ms_per_step": _env_ms(episodes),
-                "privileged_ms_per_step": _statistic(np.mean, episodes, "privileged_ms_per_step"),
-                "failures": ", ".join(f"{k} {v}" for k, v in sorted(failures.items())),
-            }
-        )
+        row = {
+            "suite": suite,
+            "controller": controller,
+            "episodes": len(episodes),
+            "success_rate": len(solved) / len(episodes),
+            "median_iterations": float(np.median(solved)) if solved else None,
+            "p90_iterations": float(np.percentile(solved, 90)) if solved else None,
+            **precision(episodes),
+            "median_joint_path_rad": _statistic(np.median, episodes, "joint_path_rad"),
+            "median_jacobian_cosine": float(np.median(cosines)) if cosines else None,
+            "wall_ms_per_step": _statistic(np.mean, episodes, "wall_ms_per_step"),
+            "act_ms_per_step": _statistic(np.mean, episodes, "act_ms_per_step"),
+            "env_ms_per_step": _env_ms(episodes),
+            "privileged_ms_per_step": _statistic(np.mean, episodes, "privileged_ms_per_step"),
+            "failures": ", ".join(f"{k} {v}" for k, v in sorted(failures.items())),
+            **pose_statistics(episodes),
+        }
+        rows.append(row | rate_intervals(row))
     return rows
 
 
@@ -126,11 +179,15 @@ def _env_ms(episodes: list[dict[str, Any]]) -> float | None:
     return float(np.mean(steps)) if steps else None
 
 
-def _cell(value: Any, key: str) -> str:
+def _cell(row: dict[str, Any], key: str) -> str:
+    """``row[key]`` as the table shows it: a rate as a percentage with its 95 % interval
+    ("96% [90-98]"), other numbers to three figures, "-" for None."""
+    value = row[key]
     if value is None:
         return "-"
-    if key == "success_rate" or key == "reached_success_px" or key.startswith("final_at_"):
-        return f"{100 * value:.0f}%"
+    if key in RATE_COLUMNS:
+        low, high = row[f"{key}_low"], row[f"{key}_high"]
+        return f"{100 * value:.0f}% [{100 * low:.0f}-{100 * high:.0f}]"
     if isinstance(value, float):
         return f"{value:.3g}" if key != "median_iterations" else f"{value:g}"
     return str(value)
@@ -144,69 +201,135 @@ def summary_csv(rows: list[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
-#: What each column of ``summary_markdown`` means, in its order.
-COLUMN_MEANINGS = (
-    ("suite", "the suite's name: env id and options"),
-    ("controller", "the controller spec"),
-    ("n", "episodes"),
-    ("success", "share of episodes the env counted as solved (RMS error within success_px)"),
-    ("median iters", "env steps (exploration included) to success, over the solved episodes"),
-    ("p90 iters", "90th percentile of the same"),
-    ("ever <= success px", "share of episodes whose RMS error was within success_px at a step"),
+_INTERVAL = ", with its 95 % interval [low-high] (Wilson)"
+_POSE = "of the hand from its goal pose (eye-in-hand: of the wrist camera)"
+#: The summary table's columns, in order: the row's key, the header, what it means.
+TABLE = (
+    ("suite", "suite", "the suite's name: env id and options"),
+    ("controller", "controller", "the controller spec"),
+    ("episodes", "n", "episodes"),
+    (
+        "success_rate",
+        "success",
+        "share of episodes the env counted as solved (RMS error within success_px)" + _INTERVAL,
+    ),
+    (
+        "median_iterations",
+        "median iters",
+        "env steps (exploration included) to success, over the solved episodes",
+    ),
+    ("p90_iterations", "p90 iters", "90th percentile of the same"),
+    (
+        "reached_success_px",
+        "ever <= success px",
+        "share of episodes whose RMS error was within success_px at a step" + _INTERVAL,
+    ),
     *(
-        (f"final <= {t:g} px", f"share of episodes whose last-step RMS error is within {t:g} px")
+        (
+            f"final_at_{t:g}px",
+            f"final <= {t:g} px",
+            f"share of episodes whose last-step RMS error is within {t:g} px" + _INTERVAL,
+        )
         for t in THRESHOLDS_PX
     ),
-    ("median final px", "median RMS image error at the last step, px"),
-    ("p90 final px", "90th percentile of the same, px"),
-    ("median path rad", "median joint path length, sum of |dq| over the steps, rad"),
+    ("median_final_px", "median final px", "median RMS image error at the last step, px"),
+    ("p90_final_px", "p90 final px", "90th percentile of the same, px"),
     (
+        "median_solved_position_mm",
+        "median pose mm",
+        f"median final position error {_POSE}, over the solved episodes, mm",
+    ),
+    ("p90_solved_position_mm", "p90 pose mm", "90th percentile of the same, mm"),
+    (
+        "median_solved_orientation_deg",
+        "median pose deg",
+        f"median final orientation error (rotation angle) {_POSE}, over the solved episodes, deg",
+    ),
+    ("p90_solved_orientation_deg", "p90 pose deg", "90th percentile of the same, deg"),
+    (
+        "median_joint_path_rad",
+        "median path rad",
+        "median joint path length, sum of |dq| over the steps, rad",
+    ),
+    (
+        "median_jacobian_cosine",
         "median cos(J u)",
         "median cosine between the controller's estimated and the exact image Jacobian "
         "times the step direction u = dq/|dq| (- for controllers without an estimate)",
     ),
-    ("ms/step", "mean wall time per step, the controller's and the env's, ms"),
-    ("act ms", "of which the controller's act, ms"),
-    ("env ms", "of which the env's step, less its privileged analysis, ms"),
     (
+        "wall_ms_per_step",
+        "ms/step",
+        "mean wall time per step, the controller's and the env's, ms",
+    ),
+    ("act_ms_per_step", "act ms", "of which the controller's act, ms"),
+    ("env_ms_per_step", "env ms", "of which the env's step, less its privileged analysis, ms"),
+    (
+        "privileged_ms_per_step",
         "privileged ms",
         "of which the env's privileged analysis (the exact Jacobian and pose error the "
         "harness asks for, and the oracles read), ms",
     ),
-    ("failures", "why the others ended, with counts (timeout: the step limit)"),
+    ("failures", "failures", "why the others ended, with counts (timeout: the step limit)"),
 )
+#: What each column of ``summary_markdown`` means, in its order: (header, meaning).
+COLUMN_MEANINGS = tuple((header, meaning) for _, header, meaning in TABLE)
 
 
 def summary_markdown(rows: list[dict[str, Any]]) -> str:
     """The summary table: a row per (suite, controller), a column per statistic."""
-    headers = [
-        "suite",
-        "controller",
-        "n",
-        "success",
-        "median iters",
-        "p90 iters",
-        "ever <= success px",
-        *(f"final <= {t:g} px" for t in THRESHOLDS_PX),
-        "median final px",
-        "p90 final px",
-        "median path rad",
-        "median cos(J u)",
-        "ms/step",
-        "act ms",
-        "env ms",
-        "privileged ms",
-        "failures",
-    ]
+    headers = [header for _, header, _ in TABLE]
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for row in rows:
-        lines.append("| " + " | ".join(_cell(row[key], key) for key in COLUMNS) + " |")
+        lines.append("| " + " | ".join(_cell(row, key) for key, _, _ in TABLE) + " |")
     return "\n".join(lines) + "\n"
+
+
+PAIRED_INTRO = (
+    "Each controller of a suite against the suite's first, the reference, on the seeds "
+    "both ran: how many tasks both solved, only one solved, neither solved; the exact "
+    "two-sided McNemar p-value of the difference in success (a binomial test on the "
+    "tasks only one solved: below 0.05, a difference that chance among the tasks would "
+    "rarely give); and the median over the tasks both solved of the controller's "
+    "iterations less the reference's (negative: fewer), with its percentile bootstrap "
+    f"95 % interval ({RESAMPLES} resamples, seeded). How to read them: docs/statistics.md."
+)
+
+
+def paired_line(comparison: PairedComparison) -> str:
+    """One paired comparison as a line of summary.md."""
+    c, other, reference = comparison, f"`{comparison.other}`", f"`{comparison.reference}`"
+    line = (
+        f"- {other} against {reference}, {c.tasks} tasks: both solved {c.both}, only "
+        f"{other} {c.only_other}, only {reference} {c.only_reference}, neither {c.neither}; "
+        f"McNemar p = {c.p_value:.2g}; "
+    )
+    if c.interval is None:
+        return line + "no task both solved to compare iterations"
+    low, high = c.interval
+    return line + (
+        f"iterations {other} less {reference} where both solved: median "
+        f"{c.median_iteration_difference:+g} [{low:+g}, {high:+g}]"
+    )
+
+
+def paired_section(records: list[dict[str, Any]]) -> list[str]:
+    """summary.md's paired comparisons (``statistics.paired_comparisons``), a list per
+    suite; none where no suite ran two controllers on a common seed."""
+    comparisons = paired_comparisons(records)
+    if not comparisons:
+        return []
+    lines = ["", "## Paired comparisons", "", PAIRED_INTRO]
+    for suite in dict.fromkeys(c.suite for c in comparisons):
+        lines += ["", f"### {suite}", ""]
+        lines += [paired_line(c) for c in comparisons if c.suite == suite]
+    return lines
 
 
 def summary_document(records: list[dict[str, Any]], rows: list[dict[str, Any]]) -> str:
     """summary.md: a heading, the suites (name, env, options, episodes), the table
-    (``summary_markdown``) and what each column means."""
+    (``summary_markdown``), what each column means and the paired comparisons
+    (``paired_section``)."""
     lines = ["# Benchmark summary", "", "Suites:", ""]
     for suite in _suites(records):
         episodes = [r for r in records if r["suite"] == suite]
@@ -217,6 +340,7 @@ def summary_document(records: list[dict[str, Any]], rows: list[dict[str, Any]]) 
         lines.append(f"- {suite}: {where}, {seeds} seeds, {len(episodes)} episodes")
     lines += ["", summary_markdown(rows), "Columns:", ""]
     lines += [f"- {name}: {meaning}" for name, meaning in COLUMN_MEANINGS]
+    lines += paired_section(records)
     return "\n".join(lines) + "\n"
 
 
@@ -228,8 +352,8 @@ def _controllers(records: list[dict[str, Any]]) -> list[str]:
     return list(dict.fromkeys(record["controller"] for record in records))
 
 
-def _grid(count: int) -> tuple[plt.Figure, np.ndarray]:
-    columns = min(count, 3)
+def _grid(count: int, columns: int = 3) -> tuple[plt.Figure, np.ndarray]:
+    columns = min(count, columns)
     rows = -(-count // columns)
     figure, axes = plt.subplots(rows, columns, figsize=(5 * columns, 3.6 * rows), squeeze=False)
     for axis in axes.ravel()[count:]:
@@ -265,14 +389,15 @@ def _plot_per_suite(
     finish: Callable[[plt.Axes, str], None],
     caption: str = "",
     extra_legend: list | None = None,
+    columns: int = 3,
 ) -> None:
     """A panel per suite: ``draw(axis, episodes, colour, controller, width)`` for each
     controller that ran on it (a colour of its own, up to 20; the first drawn widest, so
     that a later line on top of it leaves it showing), then ``finish(axis, suite)``; one
     legend for the figure, right of the panels (with ``extra_legend`` handles after the
-    controllers), and ``caption`` below them."""
+    controllers), and ``caption`` below them; ``columns`` panels a row at most."""
     suites, names = _suites(records), _controllers(records)
-    figure, axes = _grid(len(suites))
+    figure, axes = _grid(len(suites), columns)
     groups = _groups(records)
     palette = plt.get_cmap("tab10" if len(names) <= 10 else "tab20")  # tab10: the C0-C9 cycle
     for axis, suite in zip(axes, suites, strict=False):
@@ -300,7 +425,7 @@ def _plot_per_suite(
         frameon=False,
     )
     if caption:
-        text = "\n".join(textwrap.wrap(caption, 45 * min(len(suites), 3) + 40))
+        text = "\n".join(textwrap.wrap(caption, 45 * min(len(suites), columns) + 40))
         figure.text(0.01, 0.0, text, fontsize=8, va="top", ha="left")
     save_figure(figure, path)
 
@@ -399,6 +524,49 @@ def plot_success_vs_threshold(records: list[dict[str, Any]], path: Path) -> None
 
     caption = "Share of the suite's episodes whose last-step RMS error is within each threshold."
     _plot_per_suite(records, path, draw, finish, caption)
+
+
+def has_pose_errors(records: list[dict[str, Any]]) -> bool:
+    """Whether any record carries a final pose error (records older than it do not)."""
+    return any(r.get(key) is not None for r in records for key, _, _ in POSE_FIELDS)
+
+
+def plot_pose_vs_threshold(records: list[dict[str, Any]], path: Path) -> None:
+    """A row of two panels per suite: the fraction of episodes whose final position
+    error (mm) and orientation error (deg) from the goal pose is within a threshold
+    (log scale), per controller; episodes without one (crashed, older) count as misses."""
+    thresholds = np.logspace(-3, 3, 240)
+    panels: dict[str, tuple[str, str, str]] = {}
+    relabelled = []
+    for suite in _suites(records):
+        episodes = [r for r in records if r["suite"] == suite]
+        for key, name, unit in POSE_FIELDS:
+            panels[f"{suite}: {name}"] = key, name, unit
+            relabelled += [r | {"suite": f"{suite}: {name}"} for r in episodes]
+
+    def draw(
+        axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str, width: float
+    ) -> None:
+        key = panels[episodes[0]["suite"]][0]
+        finals = np.array([e[key] for e in episodes if e.get(key) is not None], dtype=float)
+        rate = [(finals <= t).sum() / len(episodes) for t in thresholds]
+        axis.step(
+            thresholds, rate, where="post", color=colour, lw=width, label=name, zorder=2 + width
+        )
+
+    def finish(axis: plt.Axes, panel: str) -> None:
+        _, name, unit = panels[panel]
+        axis.set_xscale("log")
+        axis.set_ylim(0, 1.02)
+        axis.set_xlabel(f"threshold on the final {name} error ({unit})")
+        axis.set_ylabel("fraction of episodes within it")
+
+    caption = (
+        "Share of the suite's episodes whose last-step pose error is within each threshold: "
+        "the hand's position and orientation from its goal pose (eye-in-hand: the wrist "
+        "camera's), from the simulator."
+    )
+    _plot_per_suite(relabelled, path, draw, finish, caption, columns=2)
 
 
 def tangent_record(records: list[dict[str, Any]], controller: str = "pkm") -> dict | None:
@@ -525,21 +693,22 @@ REPORT_FILES = (
     "success_vs_budget.png",
     "jacobian_tracking.png",
     "success_vs_threshold.png",
+    "pose_vs_threshold.png",
 )
 
 
 def write_report(records: list[dict[str, Any]], out_dir: Path) -> list[dict[str, Any]]:
-    """summary.csv, summary.md and the plots (``REPORT_FILES``) into ``out_dir``;
-    returns the rows."""
+    """summary.csv, summary.md and the plots (``REPORT_FILES``; the pose plot where
+    records carry pose errors) into ``out_dir``; returns the rows."""
     rows = summarise(records)
-    summary_csv_name, summary_md_name, errors_png, success_png, tangents_png, threshold_png = (
-        REPORT_FILES
-    )
-    write_text_atomic(out_dir / summary_csv_name, summary_csv(rows))
-    write_text_atomic(out_dir / summary_md_name, summary_document(records, rows))
+    csv_name, md_name, errors_png, success_png, tangents_png, threshold_png, pose_png = REPORT_FILES
+    write_text_atomic(out_dir / csv_name, summary_csv(rows))
+    write_text_atomic(out_dir / md_name, summary_document(records, rows))
     plot_error_vs_iteration(records, out_dir / errors_png)
     plot_success_vs_budget(records, out_dir / success_png)
     plot_success_vs_threshold(records, out_dir / threshold_png)
+    if has_pose_errors(records):
+        plot_pose_vs_threshold(records, out_dir / pose_png)
     record = tangent_record(records)
     if record is not None:
         plot_tangents(record, out_dir / tangents_png)

@@ -63,7 +63,7 @@ def test_summary_carries_the_columns(tmp_path: Path) -> None:
     assert [row[f"final_at_{t:g}px"] for t in THRESHOLDS_PX] == [0.5, 0.5, 1.0, 1.0]
     table = summary_markdown([row])
     assert "final <= 5 px" in table.splitlines()[0]
-    assert "| 50% | 50% | 100% | 100% |" in table
+    assert "| 50% [9-91] | 50% [9-91] | 100% [34-100] | 100% [34-100] |" in table  # Wilson 95 %
     path = tmp_path / "threshold.png"
     plot_success_vs_threshold(records, path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
