@@ -45,6 +45,7 @@ nav:
   - Home: index.md
   - Guides:
       - Reading a bench report: bench-report.md
+      - Statistics of a bench report: statistics.md
       - Adding a robot: adding-a-robot.md
       - A real arm and camera: hardware.md
       - Learned policies: learned.md
