@@ -28,7 +28,7 @@ def _policies(*names: str) -> tuple[str, ...]:
 
 
 def test_shipped_suites_are_the_benchmarks_suites() -> None:
-    assert set(shipped_suites()) == {"smoke", "default", "vision"}
+    assert set(shipped_suites()) == {"smoke", "default", "vision", "heldout"}
     (smoke,) = get_suite("smoke")
     assert (smoke.env_id, smoke.env_kwargs, smoke.seeds) == (
         PUMA,
@@ -124,7 +124,7 @@ def test_bad_suite_files_name_the_problem(text: str, message: str) -> None:
 
 
 def test_unknown_suite_names_the_valid_ones(tmp_path) -> None:
-    with pytest.raises(ValueError, match="valid: default, smoke, vision or a FILE.toml"):
+    with pytest.raises(ValueError, match="valid: default, heldout, smoke, vision or a FILE.toml"):
         get_suite("nightly")
     path = tmp_path / "nightly.toml"
     path.write_text(SUITE)
@@ -163,3 +163,15 @@ def test_a_seed_given_twice_is_refused_in_text_and_in_a_toml_list() -> None:
     )
     with pytest.raises(ValueError, match="seed 1 is given twice"):
         loads_suites(text)
+
+
+def test_the_heldout_suite_scores_holding_on_the_evaluation_stream() -> None:
+    """Every held-out suite runs its episodes to the step limit (no end at first contact)
+    on seeds of the evaluation stream, which no trainer resets an env with."""
+    from pkm_gym.controllers.training_env import EVALUATION_SEEDS_FROM
+
+    suites = get_suite("heldout")
+    assert {suite.env_kwargs["n_joints"] for suite in suites} == {3, 6}
+    for suite in suites:
+        assert suite.env_kwargs["terminate_on_success"] is False
+        assert len(suite.seeds) == 100 and min(suite.seeds) >= EVALUATION_SEEDS_FROM
