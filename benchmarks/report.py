@@ -18,6 +18,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from pkm_gym.benchmarks.seed_groups import family_section  # noqa: E402
 from pkm_gym.benchmarks.statistics import (  # noqa: E402
     RESAMPLES,
     PairedComparison,
@@ -328,8 +329,9 @@ def paired_section(records: list[dict[str, Any]]) -> list[str]:
 
 def summary_document(records: list[dict[str, Any]], rows: list[dict[str, Any]]) -> str:
     """summary.md: a heading, the suites (name, env, options, episodes), the table
-    (``summary_markdown``), what each column means and the paired comparisons
-    (``paired_section``)."""
+    (``summary_markdown``), what each column means, the paired comparisons
+    (``paired_section``) and the families trained with several seeds
+    (``family_section``)."""
     lines = ["# Benchmark summary", "", "Suites:", ""]
     for suite in _suites(records):
         episodes = [r for r in records if r["suite"] == suite]
@@ -341,6 +343,7 @@ def summary_document(records: list[dict[str, Any]], rows: list[dict[str, Any]]) 
     lines += ["", summary_markdown(rows), "Columns:", ""]
     lines += [f"- {name}: {meaning}" for name, meaning in COLUMN_MEANINGS]
     lines += paired_section(records)
+    lines += family_section(records)
     return "\n".join(lines) + "\n"
 
 
