@@ -9,16 +9,32 @@ import mujoco
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CameraPose:
     """A camera's pose in its parent body's frame (the world for the fixed camera, the
     hand for the wrist camera): position ``pos`` (m), unit quaternion ``quat`` (w, x, y,
     z) of MuJoCo's camera frame (x right, y up, looking along -z), and the vertical field
-    of view ``fovy_deg`` (deg), which with the image height gives the focal length."""
+    of view ``fovy_deg`` (deg), which with the image height gives the focal length.
+
+    Two poses are equal when every field is (the arrays element by element): one bool,
+    as ``gymnasium.utils.env_checker.data_equivalence`` needs of the env's info. The
+    generated dataclass ``__eq__`` compares the fields as tuples, which asks numpy for
+    one truth value of an array and fails. A pose, not plain arrays, because controllers
+    take one (``controllers.ibvs_calibrated``); like any value holding arrays, it is not
+    hashable."""
 
     pos: np.ndarray
     quat: np.ndarray
     fovy_deg: float
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, CameraPose):
+            return NotImplemented
+        return (
+            np.array_equal(self.pos, other.pos)
+            and np.array_equal(self.quat, other.quat)
+            and self.fovy_deg == other.fovy_deg
+        )
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, cam_id: int) -> CameraPose:
