@@ -70,11 +70,10 @@ def test_position_control_observations_stay_in_space() -> None:
                 break
 
 
-def test_a_copied_env_refuses_step_before_reset() -> None:
+def test_a_copy_of_an_env_never_reset_refuses_step_before_reset() -> None:
     import copy
 
     env = gym.make(ENV_ID, n_joints=3).unwrapped
-    env.reset(seed=0)
     with pytest.raises(RuntimeError, match="reset"):
         copy.deepcopy(env).step(np.zeros(3))
 

@@ -6,17 +6,22 @@ landmarks fixed in the scene. The action is the report's joint displacement delt
 tracked points, ordered (x0, y0, x1, y1, ...). The env wires the parts together: options
 (``options``), the perceptual map (``pkm_gym.sensor``), the task family and its sampling
 (``pkm_gym.tasks``), the reward (``reward``) and the frames (``scene_render``).
+
+A ``copy.deepcopy`` or pickle of an env holds its whole state (MuJoCo data, model,
+generators, task), so the copy continues the episode bit for bit; only the offscreen
+renderer is not copied (the copy opens its own when it first renders).
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
 import mujoco
 import numpy as np
-from gymnasium.utils import EzPickle
+from gymnasium.envs.registration import EnvSpec
 
 from pkm_gym.assets import load_model
 from pkm_gym.envs.occlusion import LostCounter, detect_tracked, partial_features
@@ -36,7 +41,7 @@ STEP_SECONDS = 0.05  # simulated time of one env step, s (render_fps = 20)
 POSITION_SUBSTEPS = 25  # MuJoCo steps of 2 ms per env step in "position" control
 
 
-class PKMEnv(gym.Env, EzPickle):
+class PKMEnv(gym.Env):
     """Goal-conditioned visual servoing of a PUMA 560 or Kawasaki Js-10 (see module doc;
     every option: ``pkm_gym.envs.options.EnvOptions`` and the README).
 
@@ -56,7 +61,7 @@ class PKMEnv(gym.Env, EzPickle):
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1 / STEP_SECONDS))}
 
     def __init__(self, **kwargs: Any) -> None:
-        EzPickle.__init__(self, **kwargs)
+        self._spec: EnvSpec | None = None  # set by gym.make
         self.options = opts = EnvOptions.from_kwargs(**kwargs)
         self.robot = get_robot(opts.robot)
         self.view = get_view(opts.camera)
@@ -125,6 +130,27 @@ class PKMEnv(gym.Env, EzPickle):
         self._desired32 = np.zeros(self.n_features, dtype=np.float32)
         #: Wall time (s) spent on the privileged info since the env was made.
         self.privileged_seconds = 0.0
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The spec ``gym.make`` gave the env, its kwargs in JSON's form (tuples as
+        lists, which the options take alike), so that ``EnvSpec.from_json(spec.to_json())
+        == spec``: the JSON round trip turns a tuple (``image_size=(320, 240)``) into a
+        list, and specs compare their kwargs with ``==``."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        self._spec = None if value is None else replace(value, kwargs=_as_json(value.kwargs))
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The whole state but the offscreen renderer (GL: not copied), for copy and
+        pickle: the copy continues the episode bit for bit."""
+        state = self.__dict__.copy()
+        state["frames"] = SceneRenderer(
+            self.model, self.image_size, self.camera_name, self.hidden_groups
+        )
+        return state
 
     # ----- action scale helpers (controllers use these, never a guessed scale) --------
     def action_to_radians(self, action: np.ndarray) -> np.ndarray:
@@ -302,7 +328,7 @@ class PKMEnv(gym.Env, EzPickle):
 
     def step(self, action: np.ndarray):
         if self._needs_reset:
-            raise RuntimeError("call reset() before step() (a new or copied env has no task)")
+            raise RuntimeError("call reset() before step() (no task yet, or the last reset failed)")
         action = np.asarray(action)
         if action.dtype.kind not in "fiu" or action.shape != (self.n_joints,):
             raise ValueError(
@@ -360,3 +386,12 @@ class PKMEnv(gym.Env, EzPickle):
 
     def close(self) -> None:
         self.frames.close()
+
+
+def _as_json(value: Any) -> Any:
+    """``value`` with every tuple, in dicts and lists too, as a list (JSON's form)."""
+    if isinstance(value, dict):
+        return {key: _as_json(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_as_json(item) for item in value]
+    return value
