@@ -95,7 +95,7 @@ def test_same_step_autoreset_returns_final_observations() -> None:
         done = terminated | truncated
         if done.any():
             assert np.array_equal(info["_final_obs"], done)
-            final = info["final_obs"]["observation"][done]
+            final = np.stack([info["final_obs"][i]["observation"] for i in np.flatnonzero(done)])
             assert not np.array_equal(final, obs["observation"][done])  # a fresh task
             return
     pytest.fail("no episode ended in 200 random steps")

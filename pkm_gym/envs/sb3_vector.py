@@ -60,13 +60,12 @@ class SB3VectorEnv(VecEnv):
             {"is_success": bool(success), "rms_px": float(rms)}
             for success, rms in zip(info["is_success"], info["rms_px"], strict=True)
         ]
-        if "final_obs" in info:
-            final_success = info["final_info"]["is_success"]
+        if "final_obs" in info:  # the finished arms' info: that of their last step
+            final = info["final_info"]
             for i in np.flatnonzero(dones):
-                infos[i]["terminal_observation"] = {
-                    key: value[i] for key, value in info["final_obs"].items()
-                }
-                infos[i]["is_success"] = bool(final_success[i])
+                infos[i]["terminal_observation"] = info["final_obs"][i]
+                infos[i]["is_success"] = bool(final["is_success"][i])
+                infos[i]["rms_px"] = float(final["rms_px"][i])
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return obs, rewards.astype(np.float32), dones, infos
 

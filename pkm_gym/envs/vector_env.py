@@ -4,22 +4,62 @@ Kinematic control with model features needs only forward kinematics and a pinhol
 projection per step, and both are batched (``Sensor.view_q``), so N arms cost about as
 much as a few single envs. Observations, rewards, terminations and pixel features equal
 those of N single ``PKMEnv`` on the same tasks to rounding (the test holds them to
-1e-9). Gymnasium 1.x semantics: batched Dict observations, ``info`` as a dict of arrays
-with ``_key`` masks, autoreset on the step after an episode ends by default.
+1e-9).
 
-Seeds: ``reset(seed=s)`` seeds one generator for the batch; arm i's tasks are the i-th
-draws of ``pkm_gym.tasks.sample_task_batch`` from it (the same seed gives the same
-batch), not the single env's task of any seed. For given tasks pass
-``options={"q_init": (N, n), "q_goal": (N, n)}``; ``options={"reset_mask": mask}``
-resets only the masked arms.
+It behaves as ``gymnasium.vector.SyncVectorEnv`` over the same id (Gymnasium 1.x):
+batched Dict observations; ``info`` a dict of arrays, each with its ``_key`` mask,
+holding the single env's keys (``features_px`` and ``goal_px`` (N, k, 2) px, ``hidden``
+(N, k), ``rms_px`` px, ``is_success``, ``failure``, ``joint_limit``); the autoreset
+modes NextStep (the default), SameStep and Disabled (``autoreset_mode=`` keyword);
+``call``, ``get_attr`` and ``set_attr`` on the single env's attributes that make sense
+for the batch (``PER_ARM``, ``SHARED``, ``SETTABLE``); ``gymnasium.error.ResetNeeded``
+for a step before the first reset. SameStep, as Sync lays it out: ``info["final_obs"]``
+is an object array with the observation dict of each arm that finished (None for the
+others), ``info["final_info"]`` the batched info of the step that finished them (masks:
+the finished arms), and the rest of ``info`` is the new episodes' reset info for those
+arms. Disabled: reset the finished arms with ``options={"reset_mask": mask}``.
+
+Seeds: ``reset(seed=s)`` (one integer) seeds one generator for the batch; arm i's
+tasks are the i-th draws of ``pkm_gym.tasks.sample_task_batch`` from it (the same seed
+gives the same batch), not the single env's task of any seed. ``reset(seed=[s_0, ...,
+s_{N-1}])`` gives arm i a generator of its own, seeded as ``PKMEnv.reset(seed=s_i)``
+seeds the single env's, from which its tasks (this reset's and its autoresets') and its
+pixel noise are drawn in the single env's order: arm i runs the single env's episodes
+of seed s_i, as in a SyncVectorEnv reset with the same list. A ``None`` keeps arm i's
+generator (one spawned from the batch generator if it has none yet); ``seed=None``
+keeps every generator; a later integer seed returns to the batch generator. Given
+tasks: ``options={"q_init": q, "q_goal": q}`` (both; rad, the controlled or all
+joints), each (N, n) with a row per arm or (n,) for every arm. ``options={"reset_mask":
+mask}`` (a numpy bool array (N,)) resets only the masked arms; the others keep their
+observations and generators, and the masks of the returned ``info`` are ``mask``.
+
+Deliberate differences from Sync (each tested in ``tests/test_vector_parity.py``):
+
+- one integer seed seeds the batch, where Sync seeds env i with s + i: the tasks are
+  drawn in bulk (pass ``seed=[s + i for i in range(N)]`` for Sync's tasks);
+- an all-False ``reset_mask`` resets nothing and returns the current observations,
+  where Sync raises ValueError, so that a Disabled loop may pass ``terminated |
+  truncated`` every step; the first reset must reset every arm (no arm has a task yet);
+- a step of a finished arm in Disabled mode raises ``ResetNeeded`` naming the arms,
+  where Sync only asserts (AssertionError; nothing at all under ``python -O``);
+- ``get_attr``/``call`` know the ``PER_ARM`` and ``SHARED`` names only, and
+  ``set_attr`` sets the ``SETTABLE`` options only, one value for the whole batch (the
+  arms share their options), where Sync reaches any attribute of each env;
+- ``gym.make_vec(..., vectorization_mode="vector_entry_point")`` itself refuses any
+  ``vector_kwargs`` (``gymnasium.error.Error``, before a vector env is made): give
+  ``autoreset_mode=...`` as a keyword, as every other option.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 from typing import Any
 
 import mujoco
 import numpy as np
+from gymnasium.error import ResetNeeded
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -49,6 +89,23 @@ UNBATCHED = {
     "focal_error_pct": 0.0,
     "privileged_info": False,
 }
+#: Single-env attributes held one row per arm: ``get_attr`` gives arm i a copy of row
+#: i (``q_goal`` rad, all joints; ``goal_px`` and ``features_px`` (2k,) px, the latest).
+PER_ARM = ("q_goal", "goal_px", "features_px")
+#: Single-env attributes the arms share: ``get_attr`` gives each arm the same object,
+#: ``call`` runs a method once on the batch's arguments (``compute_reward`` is batched).
+SHARED = (
+    "n_joints",
+    "n_points",
+    "max_step",
+    "success_px",
+    "image_size",
+    "options",
+    "task",
+    "compute_reward",
+)
+#: Options ``set_attr`` may change between steps (rad per step for ``max_step``).
+SETTABLE = ("max_step",)
 
 
 class PKMVectorEnv(VectorEnv):
@@ -66,8 +123,6 @@ class PKMVectorEnv(VectorEnv):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} is not valid: must be an integer >= 1")
         mode = AutoresetMode(autoreset_mode)
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode={mode.value!r} is not valid: NextStep or SameStep")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.options = opts = EnvOptions.from_kwargs(**kwargs)
         for name, needed in UNBATCHED.items():
@@ -108,10 +163,36 @@ class PKMVectorEnv(VectorEnv):
         self.q, self.q_goal, self.q_start = np.zeros(size), np.zeros(size), np.zeros(size)
         self.goal_px = np.zeros((num_envs, 2 * n_points))
         self._desired = np.zeros((num_envs, 2 * n_points), dtype=np.float32)  # normalised
+        # The latest measurement of every arm: pixels (N, 2k) px, visibility, failure.
+        self.features_px = np.zeros((num_envs, 2 * n_points))
+        self._visible = np.ones((num_envs, n_points), dtype=bool)
+        self._failure = np.full(num_envs, None, dtype=object)
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self._autoreset = np.zeros(num_envs, dtype=bool)
+        self._all_arms = np.arange(num_envs)
         self._rng = np.random.default_rng()
+        self._arm_rngs: list[np.random.Generator] | None = None  # seeded one per arm
         self._started = False
+
+    @property
+    def n_points(self) -> int:
+        """Tracked points k."""
+        return self.options.points
+
+    @property
+    def max_step(self) -> float:
+        """Largest joint displacement of one step, rad (action 1)."""
+        return self.options.max_step
+
+    @property
+    def success_px(self) -> float:
+        """RMS point error of success, px."""
+        return self.options.success_px
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        """Image width and height, px."""
+        return self.options.image_size
 
     # ----- tasks ---------------------------------------------------------------------
     def _new_tasks(self, arms: np.ndarray, options: dict[str, Any]) -> None:
@@ -119,16 +200,12 @@ class PKMVectorEnv(VectorEnv):
         if "q_init" in options or "q_goal" in options:
             q_init = self._given("q_init", options, arms)
             q_goal = self._given("q_goal", options, arms)
+        elif self._arm_rngs is None:
+            q_init, q_goal = self._sample(self._rng, len(arms))
         else:
-            q_init, q_goal = sample_task_batch(
-                self.task,
-                self.sensor,
-                self._data,
-                self._rng,
-                len(arms),
-                self.options.start_within_rad,
-            )
-        goal_px, _, failure = self._measure(q_goal)
+            drawn = [self._sample(self._arm_rngs[arm], 1) for arm in arms]
+            q_init, q_goal = (np.concatenate(part) for part in zip(*drawn, strict=True))
+        goal_px, _, failure = self._measure(q_goal, arms)
         if np.any(failure != None):  # noqa: E711  (elementwise on an object array)
             raise ValueError(f"goal features unusable: {sorted(set(failure) - {None})}")
         self.q[arms], self.q_start[arms], self.q_goal[arms] = q_init, q_init, q_goal
@@ -136,12 +213,21 @@ class PKMVectorEnv(VectorEnv):
         self._desired[arms] = self.reward_fn.normalise(goal_px).astype(np.float32)
         self.steps[arms] = 0
 
+    def _sample(self, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
+        return sample_task_batch(
+            self.task, self.sensor, self._data, rng, count, self.options.start_within_rad
+        )
+
     def _given(self, name: str, options: dict[str, Any], arms: np.ndarray) -> np.ndarray:
         if name not in options:
-            raise ValueError("give both q_init and q_goal (N, n) rad, or neither")
+            raise ValueError("give both q_init and q_goal (rad), or neither")
         rows = np.asarray(options[name])
+        if rows.ndim == 1:  # one configuration for every arm, as Sync passes it to each
+            rows = np.broadcast_to(rows, (self.num_envs, len(rows)))
         if rows.ndim != 2 or len(rows) != self.num_envs:
-            raise ValueError(f"{name} must have one row per arm, shape ({self.num_envs}, n)")
+            raise ValueError(
+                f"{name} must be one configuration (n,) or one row per arm ({self.num_envs}, n)"
+            )
         return np.array(
             [
                 given_configuration(self.task, self.sensor, self._scratch, f"{name}[{i}]", rows[i])
@@ -149,23 +235,72 @@ class PKMVectorEnv(VectorEnv):
             ]
         )
 
+    def _seed(self, seed: int | Sequence[int | None] | None, mask: np.ndarray) -> None:
+        """Seed the batch generator (one integer) or the masked arms' own generators (a
+        list, one entry per arm; see the module doc). Checks everything before it
+        changes anything."""
+        if seed is None:
+            return
+        one = isinstance(seed, int | np.integer) and not isinstance(seed, bool)
+        if not one and (isinstance(seed, bool) or not isinstance(seed, Sequence | np.ndarray)):
+            raise ValueError(
+                f"seed={seed!r} is not valid: one integer seeds the batch, a list of "
+                f"{self.num_envs} (integers or None) seeds each arm"
+            )
+        if not one and len(seed) != self.num_envs:
+            raise ValueError(
+                f"If seeds are passed as a list the length must match num_envs="
+                f"{self.num_envs} but got length={len(seed)}."
+            )
+        if not mask.any():  # nothing resets, nothing is seeded (Sync resets no env)
+            return
+        if one:
+            self._rng, self._arm_rngs = np.random.default_rng(seed), None
+            return
+        seeded = {  # as the single env seeds np_random (gymnasium.error.Error if bad)
+            int(arm): seeding.np_random(seed[arm])[0]
+            for arm in np.flatnonzero(mask)
+            if seed[arm] is not None
+        }
+        if self._arm_rngs is None:
+            self._arm_rngs = list(self._rng.spawn(self.num_envs))
+        for arm, rng in seeded.items():
+            self._arm_rngs[arm] = rng
+
     # ----- measurement ---------------------------------------------------------------
-    def _measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Pixel features (M, 2k), visibility (M, k) and a failure per arm (object
-        array: None or the reason), as ``PKMEnv._features`` gives them for model
-        features."""
+    def _measure(
+        self, q: np.ndarray, arms: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pixel features (M, 2k) px, visibility (M, k) and a failure per arm (object
+        array: None or the reason) of ``arms`` at ``q`` (M, joints; rad), as
+        ``PKMEnv._features`` gives them for model features."""
         pixels, depths = self.sensor.project_q(q)
         behind = np.any(depths <= 0, axis=1)
         pixels = np.where(behind[:, None, None], np.nan_to_num(pixels), pixels)
-        noisy = self.sensor.add_noise(pixels, self._rng)
-        pixels = np.where(behind[:, None, None], pixels, noisy)
+        if self._arm_rngs is not None and self.sensor.pixel_noise > 0:
+            for row in np.flatnonzero(~behind):  # each arm's noise from its own generator
+                pixels[row] = self.sensor.add_noise(pixels[row], self._arm_rngs[arms[row]])
+        else:
+            noisy = self.sensor.add_noise(pixels, self._rng)
+            pixels = np.where(behind[:, None, None], pixels, noisy)
         inside = np.all((pixels >= 0.0) & (pixels <= self.sensor.image_corner), axis=2)
         visible = np.where(behind[:, None], depths > 0, inside)
         codes = np.where(behind, 1, np.where(visible.all(axis=1), 0, 2))
         return pixels.reshape(len(q), -1), visible, FAILURES[codes]
 
+    def _remeasure(self, arms: np.ndarray) -> None:
+        """Measure ``arms`` (their new episodes' first images); the other arms keep their
+        latest measurement."""
+        features, visible, failure = self._measure(self.q[arms], arms)
+        self.features_px[arms], self._visible[arms], self._failure[arms] = (
+            features,
+            visible,
+            failure,
+        )
+
     def _observe(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        features, visible, failure = self._measure(self.q)
+        """Observations and info (no masks) of the latest measurement of every arm."""
+        features, visible, failure = self.features_px, self._visible, self._failure
         achieved = self.reward_fn.normalise(features).astype(np.float32)
         desired = self._desired.copy()  # set with each task; a copy per observation
         q_norm = self.q[:, : self.n_joints] * self._q_gain - self._q_offset
@@ -181,44 +316,60 @@ class PKMVectorEnv(VectorEnv):
         rms_px = self.reward_fn.rms_px(achieved, desired)
         failed = failure != None  # noqa: E711  (elementwise on an object array)
         info = {
-            "features_px": features.reshape(self.num_envs, -1, 2),
+            "features_px": features.reshape(self.num_envs, -1, 2).copy(),
             "goal_px": self.goal_px.reshape(self.num_envs, -1, 2).copy(),
+            "hidden": ~visible,
             "rms_px": rms_px,
             "is_success": ~failed & (rms_px <= self.options.success_px),
-            "failure": failure,
+            "failure": failure.copy(),
         }
         return obs, info
 
     # ----- Gymnasium API -------------------------------------------------------------
     def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """New tasks for every arm (or the arms of ``options["reset_mask"]``)."""
-        if seed is not None:
-            if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
-                raise ValueError(f"seed={seed!r} is not valid: one integer seeds the batch")
-            self._rng = np.random.default_rng(seed)
         options = dict(options or {})
         unknown = set(options) - {"q_init", "q_goal", "reset_mask"}
         if unknown:
             raise ValueError(
                 f"unknown reset options {sorted(unknown)}; known: q_init, q_goal, reset_mask"
             )
-        mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, dtype=bool)))
-        if mask.dtype != bool or mask.shape != (self.num_envs,):
-            raise ValueError(f"reset_mask must be {self.num_envs} booleans")
+        mask = self._reset_mask(options.pop("reset_mask", None))
         if not self._started and not mask.all():
             raise ValueError("the first reset must reset every arm")
-        self._new_tasks(np.flatnonzero(mask), options)
+        self._seed(seed, mask)
+        arms = np.flatnonzero(mask)
+        if len(arms):
+            self._new_tasks(arms, options)
+            self._remeasure(arms)
         self._autoreset[mask] = False
         self._started = True
         obs, info = self._observe()
         info["joint_limit"] = np.zeros(self.num_envs, dtype=bool)
         return obs, _with_masks(info, mask)
 
+    def _reset_mask(self, mask: Any) -> np.ndarray:
+        """The arms to reset (all without a mask), checked as Sync checks a mask."""
+        if mask is None:
+            return np.ones(self.num_envs, dtype=bool)
+        if not isinstance(mask, np.ndarray):
+            raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
+        if mask.shape != (self.num_envs,):
+            raise ValueError(
+                f"`options['reset_mask']` must have shape `({self.num_envs},)`, got {mask.shape}"
+            )
+        if mask.dtype != np.bool_:
+            raise TypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
+        return mask.copy()
+
     def step(self, actions: np.ndarray):
         if not self._started:
-            raise RuntimeError("call reset() before step()")
+            raise ResetNeeded("call reset() before step()")
         actions = np.asarray(actions)
         if actions.dtype.kind not in "fiu" or actions.shape != (self.num_envs, self.n_joints):
             raise ValueError(
@@ -228,8 +379,14 @@ class PKMVectorEnv(VectorEnv):
         actions = actions.astype(float)
         if not np.isfinite(actions).all():
             raise ValueError("actions must be finite")
+        mode = self.metadata["autoreset_mode"]
         resetting = self._autoreset.copy()
         if resetting.any():
+            if mode == AutoresetMode.DISABLED:
+                raise ResetNeeded(
+                    f"arms {np.flatnonzero(resetting).tolist()} finished their episodes: "
+                    'reset them with options={"reset_mask": mask} (autoreset_mode Disabled)'
+                )
             self._new_tasks(np.flatnonzero(resetting), {})
         n = self.n_joints
         limited, cut = commanded_angles(
@@ -238,6 +395,7 @@ class PKMVectorEnv(VectorEnv):
         moving = ~resetting
         self.q[moving, :n] = limited[moving]
         self.steps[moving] += 1
+        self.features_px, self._visible, self._failure = self._measure(self.q, self._all_arms)
         obs, info = self._observe()
         info["joint_limit"] = moving & cut.any(axis=1)
         failed = info["failure"] != None  # noqa: E711  (elementwise on an object array)
@@ -245,24 +403,77 @@ class PKMVectorEnv(VectorEnv):
         truncated = moving & (self.steps >= self.max_episode_steps)
         rewards = np.where(moving, self.reward_fn.from_rms(info["rms_px"]), 0.0).astype(float)
         done = terminated | truncated
-        if self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP and done.any():
-            info["final_obs"] = {key: value.copy() for key, value in obs.items()}
-            info["_final_obs"] = done
-            info["final_info"] = _with_masks(dict(info), done)
-            info["_final_info"] = done
-            self._new_tasks(np.flatnonzero(done), {})
-            fresh, _ = self._observe()
-            for key in obs:
-                obs[key][done] = fresh[key][done]
+        if mode == AutoresetMode.SAME_STEP and done.any():
+            obs, info = self._reset_same_step(obs, info, done)
             done = np.zeros_like(done)
         self._autoreset = done
         return obs, rewards, terminated, truncated, _with_masks(info, np.ones(self.num_envs, bool))
+
+    def _reset_same_step(
+        self, obs: dict[str, np.ndarray], info: dict[str, Any], done: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """New episodes for the ``done`` arms within the step, laid out as Sync lays
+        them out: their final observations and info under ``final_obs``/``final_info``,
+        their reset observations and info in place of the finished ones."""
+        arms = np.flatnonzero(done)
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for arm in arms:
+            final_obs[arm] = {key: value[arm].copy() for key, value in obs.items()}
+        final_info = _with_masks(info, done)
+        self._new_tasks(arms, {})
+        self._remeasure(arms)
+        obs, fresh = self._observe()
+        fresh["joint_limit"] = info["joint_limit"] & ~done  # a reset moves no joint
+        fresh["final_obs"], fresh["_final_obs"] = final_obs, done.copy()
+        fresh["final_info"], fresh["_final_info"] = final_info, done.copy()
+        return obs, fresh
 
     def compute_reward(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray:
         """The single env's ``compute_reward`` on any batch (HER)."""
         return self.reward_fn(achieved_goal, desired_goal)
+
+    # ----- the single env's attributes, as Sync reaches them -------------------------
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """One result per arm: attribute ``name`` of ``PER_ARM`` or ``SHARED``, a shared
+        method called once with the arguments (AttributeError for other names)."""
+        if name in PER_ARM:
+            rows = getattr(self, name)
+            return tuple(rows[arm].copy() for arm in range(self.num_envs))
+        if name not in SHARED:
+            raise AttributeError(
+                f"the vector env gives the arms' {', '.join(PER_ARM + SHARED)}; not {name!r}"
+            )
+        value = getattr(self, name)
+        if callable(value):
+            value = value(*args, **kwargs)
+        return (value,) * self.num_envs
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Attribute ``name`` of each arm (see ``call``)."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: list[Any] | tuple[Any, ...] | Any) -> None:
+        """Set option ``name`` of ``SETTABLE`` for every arm: one value, or a list or
+        tuple of ``num_envs`` equal values (the arms share their options), validated as
+        ``gym.make`` validates it."""
+        if not isinstance(values, list | tuple):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(
+                "Values must be a list or tuple with length equal to the number of "
+                f"environments. Got `{len(values)}` values for {self.num_envs} environments."
+            )
+        if name not in SETTABLE:
+            raise AttributeError(f"set_attr sets {', '.join(SETTABLE)} only, not {name!r}")
+        if any(value != values[0] for value in values):
+            raise ValueError(f"the arms share {name}: give one value for all of them")
+        current = {
+            field.name: getattr(self.options, field.name)
+            for field in dataclasses.fields(self.options)
+        }
+        self.options = EnvOptions.from_kwargs(**{**current, name: values[0]})
 
 
 def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
