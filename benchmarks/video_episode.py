@@ -11,9 +11,10 @@ from typing import Any
 import gymnasium as gym
 import mujoco
 import numpy as np
-from pkm_gym.benchmarks.episode import Episode, make_controller
+from pkm_gym.benchmarks.episode import Episode
 from pkm_gym.benchmarks.suites import Suite
 
+from pkm_gym import controllers
 from pkm_gym.camera import PinholeCamera
 from pkm_gym.overlay import draw_features
 from pkm_gym.registry import SCENE_CAMERA
@@ -119,25 +120,18 @@ def record_video(
 ) -> dict[str, Any]:
     """Run one episode of controller ``spec`` on ``suite``'s env with ``seed``, writing
     its video to ``path`` (.mp4 or .gif) as it goes; returns the episode record, with
-    ``video``: its frame rate, frame count and length (s). At ``fps`` frames per second,
+    ``video``: its frame rate, and the frames the file holds and how long it plays (s;
+    a GIF stores a held frame once). At ``fps`` frames per second,
     or, with None, the env's, slowed for a short episode; the first and last frames are
     held so that the video lasts at least ``pkm_gym.video.MIN_SECONDS``."""
     env = suite.make_env(render_mode="rgb_array")
     try:
-        controller = make_controller(spec, env)
+        controller = controllers.make(spec, env)
         episode = Episode(env, controller, seed, keep_tangents=True)
         natural = env.metadata.get("render_fps", 10)
         rate, frames = paced(_frames(episode, spec), fps, natural)
-        written = 0
-
-        def counted() -> Iterator[np.ndarray]:
-            nonlocal written
-            for frame in frames:
-                written += 1
-                yield frame
-
-        write_video(counted(), path, rate)
-        video = {"fps": rate, "frames": written, "seconds": written / rate}
+        written = write_video(frames, path, rate)
+        video = {"fps": rate, "frames": written.frames, "seconds": written.seconds}
         return {
             "suite": suite.label,
             "controller": spec,

@@ -2,7 +2,8 @@
 
 Frames are RGB uint8 arrays (H, W, 3), pixel rows top to bottom. An mp4 is H.264 in
 yuv420p through imageio's ffmpeg plugin (imageio-ffmpeg ships its own ffmpeg binary), or
-MPEG-4 Part 2 ("mp4v") through OpenCV when imageio is missing; a GIF goes through imageio.
+MPEG-4 Part 2 ("mp4v") through OpenCV when imageio is missing; a GIF goes through Pillow,
+each run of frames that look the same in it stored once and shown for the run's length.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import itertools
 import math
 import os
 from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -29,6 +31,16 @@ STRIP_PX = 30  # height of a panel's title strip, px
 TEXT_SCALE = 0.5  # OpenCV font scale: about 11 px tall glyphs
 TEXT_LINE_PX = 18  # baseline-to-baseline distance of annotation lines, px
 TEXT_MARGIN_PX = 6  # gap between the frame's corner and the text box, px
+GIF_MAX_FPS = 50.0  # a GIF's delays are whole centiseconds, and viewers slow those under 2
+
+
+@dataclass(frozen=True)
+class VideoFile:
+    """A video as written: its path, the frames the file holds and how long it plays, s."""
+
+    path: Path
+    frames: int
+    seconds: float
 
 
 def _check_frame(frame: np.ndarray) -> np.ndarray:
@@ -164,7 +176,8 @@ def _frames_of_one_size(first: np.ndarray, rest: Iterator[np.ndarray]) -> Iterat
         yield frame
 
 
-def _write_mp4_imageio(frames: Iterable[np.ndarray], path: Path, fps: float) -> None:
+def _write_mp4_imageio(frames: Iterable[np.ndarray], path: Path, fps: float) -> int:
+    """The frames written (every one: the file's rate is constant)."""
     import imageio.v2 as imageio
 
     writer = imageio.get_writer(
@@ -177,15 +190,20 @@ def _write_mp4_imageio(frames: Iterable[np.ndarray], path: Path, fps: float) -> 
         macro_block_size=2,
         ffmpeg_log_level="error",
     )
+    count = 0
     try:
         for frame in frames:
             writer.append_data(_pad_to_even(frame))
+            count += 1
     finally:
         writer.close()  # also on error: the writer's own exit leaves ffmpeg running then
+    return count
 
 
-def _write_mp4_opencv(frames: Iterable[np.ndarray], path: Path, fps: float) -> None:
+def _write_mp4_opencv(frames: Iterable[np.ndarray], path: Path, fps: float) -> int:
+    """The frames written (every one)."""
     writer: cv2.VideoWriter | None = None
+    count = 0
     try:
         for frame in frames:
             frame = _pad_to_even(frame)
@@ -195,41 +213,65 @@ def _write_mp4_opencv(frames: Iterable[np.ndarray], path: Path, fps: float) -> N
                 if not writer.isOpened():
                     raise RuntimeError(f"OpenCV could not open an mp4v writer for {path}")
             writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+            count += 1
     finally:
         if writer is not None:
             writer.release()
+    return count
 
 
-def _write_gif(frames: Iterable[np.ndarray], path: Path, fps: float) -> None:
-    if importlib.util.find_spec("imageio") is None:
-        raise ImportError("writing a GIF needs imageio: pip install imageio")
-    import imageio.v3 as iio
+def _write_gif(frames: Iterable[np.ndarray], path: Path, fps: float) -> tuple[int, float]:
+    """The frames the GIF holds and how long it plays (s). Each frame is put in its own
+    palette as Pillow does; a frame that then looks like the one before (a held frame)
+    lengthens that one instead of being stored again, as Pillow would do unasked. The
+    delays are rounded on the running time, so the whole lasts the frames' count / fps
+    to 10 ms."""
+    from PIL import Image
 
-    with iio.imopen(path, "w", plugin="pillow") as file:
-        for frame in frames:
-            file.write(frame, is_batch=False, duration=1000.0 / fps, loop=0)
+    stored: list[Image.Image] = []
+    runs: list[int] = []
+    previous: np.ndarray | None = None
+    for frame in frames:
+        image = Image.fromarray(frame).convert("P", palette=Image.Palette.ADAPTIVE)
+        look = np.asarray(image.convert("RGB"))
+        if previous is not None and np.array_equal(look, previous):
+            runs[-1] += 1
+            continue
+        stored.append(image)
+        runs.append(1)
+        previous = look
+    ends_cs = np.round(np.cumsum(runs) * 100.0 / fps)  # centiseconds
+    delays_ms = (np.diff(ends_cs, prepend=0.0) * 10).astype(int).tolist()
+    stored[0].save(
+        path, format="GIF", save_all=True, append_images=stored[1:], duration=delays_ms, loop=0
+    )
+    return len(stored), float(ends_cs[-1]) / 100.0
 
 
-def write_video(frames: Iterable[np.ndarray], path: str | os.PathLike, fps: float) -> Path:
+def write_video(frames: Iterable[np.ndarray], path: str | os.PathLike, fps: float) -> VideoFile:
     """Write ``frames`` (RGB uint8, all one size; a sequence or any iterable, read once)
     to ``path`` at ``fps`` frames per second: ``.mp4`` (odd sizes padded to even with
-    black) or ``.gif``. The file appears only when complete. ValueError for another
-    suffix, no frames, frames of mixed sizes or fps <= 0."""
+    black) or ``.gif`` (held frames stored once: ``_write_gif``), and say what the file
+    holds. The file appears only when complete. ValueError for another suffix, no
+    frames, frames of mixed sizes, fps <= 0 or, for a GIF, over ``GIF_MAX_FPS``."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in SUFFIXES:
         raise ValueError(f"unsupported video suffix {path.suffix!r}; use one of {SUFFIXES}")
     if not fps > 0:
         raise ValueError(f"fps must be > 0, got {fps}")
+    if suffix == ".gif" and fps > GIF_MAX_FPS:
+        raise ValueError(f"a GIF plays at most {GIF_MAX_FPS:g} fps, got {fps:g}")
     stream = iter(frames)
     first = next(stream, None)
     if first is None:
         raise ValueError(f"no frames to write to {path}")
     checked = _frames_of_one_size(_check_frame(first), stream)
-    if suffix == ".gif":
-        writer = _write_gif
-    else:
-        writer = _write_mp4_imageio if _imageio_available() else _write_mp4_opencv
     with atomic_path(path) as temporary:
-        writer(checked, temporary, float(fps))
-    return path
+        if suffix == ".gif":
+            count, seconds = _write_gif(checked, temporary, float(fps))
+        else:
+            writer = _write_mp4_imageio if _imageio_available() else _write_mp4_opencv
+            count = writer(checked, temporary, float(fps))
+            seconds = count / fps
+    return VideoFile(path, count, seconds)

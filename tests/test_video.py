@@ -18,8 +18,9 @@ def _frames(count: int, width: int, height: int) -> list[np.ndarray]:
 @pytest.mark.parametrize(("size", "padded"), [((160, 120), (160, 120)), ((161, 121), (162, 122))])
 def test_mp4_decodes_to_every_frame_at_even_size(tmp_path, size, padded) -> None:
     frames = _frames(7, *size)
-    path = video.write_video(iter(frames), tmp_path / "episode.mp4", fps=20)
-    decoded, codec = decode_video(path)
+    written = video.write_video(iter(frames), tmp_path / "episode.mp4", fps=20)
+    assert (written.frames, written.seconds) == (7, 7 / 20)
+    decoded, codec = decode_video(written.path)
     assert codec.lower() in ("h264", "avc1")
     assert len(decoded) == 7
     assert decoded[0].shape == (padded[1], padded[0], 3)
@@ -30,8 +31,9 @@ def test_mp4_decodes_to_every_frame_at_even_size(tmp_path, size, padded) -> None
 
 def test_mp4_falls_back_to_opencv_without_imageio(tmp_path, monkeypatch) -> None:
     monkeypatch.setattr(video, "_imageio_available", lambda: False)
-    path = video.write_video(_frames(5, 161, 121), tmp_path / "episode.mp4", fps=20)
-    decoded, codec = decode_video(path)
+    written = video.write_video(_frames(5, 161, 121), tmp_path / "episode.mp4", fps=20)
+    decoded, codec = decode_video(written.path)
+    assert written.frames == 5
     assert codec == "FMP4"  # how OpenCV reports the mp4v codec it writes
     assert len(decoded) == 5
     assert decoded[0].shape == (122, 162, 3)
@@ -40,11 +42,39 @@ def test_mp4_falls_back_to_opencv_without_imageio(tmp_path, monkeypatch) -> None
 def test_gif_round_trip(tmp_path) -> None:
     iio = pytest.importorskip("imageio.v3")
     frames = _frames(6, 161, 121)
-    path = video.write_video(frames, tmp_path / "episode.gif", fps=10)
+    path = video.write_video(frames, tmp_path / "episode.gif", fps=10).path
     decoded = iio.imread(path)
     assert decoded.shape == (6, 121, 161, 3)
     np.testing.assert_array_equal(decoded[:, 60, 80, 0], [30 * i for i in range(6)])
     assert iio.immeta(path)["duration"] == pytest.approx(100)  # ms per frame
+
+
+def _gif_delays_ms(path) -> list[int]:
+    from PIL import Image
+
+    with Image.open(path) as gif:
+        delays = []
+        for index in range(gif.n_frames):
+            gif.seek(index)
+            delays.append(gif.info["duration"])
+    return delays
+
+
+@pytest.mark.parametrize("fps", [None, 10.8, 20.0])
+def test_a_gif_holds_the_frames_it_reports_and_lasts_what_it_says(tmp_path, fps) -> None:
+    rate, frames = video.paced(_frames(9, 32, 24), fps, natural_fps=20)  # held: duplicates
+    written = video.write_video(frames, tmp_path / "held.gif", rate)
+    delays = _gif_delays_ms(written.path)
+    assert written.frames == len(delays) == 9  # each held run stored once
+    assert written.seconds == pytest.approx(sum(delays) / 1000)
+    assert abs(written.seconds - video.MIN_SECONDS) <= 0.01 + 1 / rate
+    assert delays[0] == pytest.approx(1000 * video.HOLD_FIRST_S, abs=10 + 1000 / rate)
+
+
+def test_a_gif_faster_than_viewers_play_is_refused(tmp_path) -> None:
+    with pytest.raises(ValueError, match="at most 50 fps"):
+        video.write_video(_frames(3, 16, 16), tmp_path / "fast.gif", fps=60)
+    assert not list(tmp_path.iterdir())
 
 
 def test_annotate_draws_in_the_top_left_corner_only() -> None:
