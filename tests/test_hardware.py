@@ -14,8 +14,8 @@ from pkm_gym.benchmarks.report import summarise
 import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import controllers
 from pkm_gym.hardware import DryRunArm, FeatureSource, JointArm, LimitedArm, servo, servo_spec
-from pkm_gym.hardware.simulated import SimulatedScene
-from pkm_gym.hardware.sources import MarkerFeatures, detect_goal, folder_frames
+from pkm_gym.hardware.simulated import SimulatedScene, write_task_frames
+from pkm_gym.hardware.sources import MarkerFeatures, detect_goal, folder_frames, read_image
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 IMAGE_TASKS = {"n_joints": 3, "start_within_rad": 1.0, "features": "image"}
@@ -111,4 +111,22 @@ def test_the_loop_refuses_a_controller_for_another_arm_and_a_blind_start() -> No
     controller = controllers.make("pkm", servo_spec(scene.arm, blind))
     with pytest.raises(ValueError, match="does not show every marker"):
         servo(controller, scene.arm, blind, scene.goal_px)
+    env.close()
+
+
+def test_camera_frame_is_the_observed_image_and_its_goal_frame_the_goal(tmp_path) -> None:
+    env = gym.make(ENV_ID, **IMAGE_TASKS, image_obs=True, render_mode="rgb_array")
+    obs, _ = env.reset(seed=2)
+    base = env.unwrapped
+    frame = base.camera_frame()
+    np.testing.assert_array_equal(frame, obs["image"])  # what image_obs=True observes
+    assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
+    assert np.any(env.render() != frame)  # render draws the ghost and the features
+    (tmp_path / "frames").mkdir()
+    goal, start = tmp_path / "goal.png", tmp_path / "frames" / "start.png"
+    goal_px = write_task_frames(env, 2, goal, start)
+    np.testing.assert_array_equal(read_image(start), frame)
+    np.testing.assert_array_equal(read_image(goal), base.camera_frame(at_goal=True))
+    np.testing.assert_array_equal(detect_goal(read_image(goal), 4), goal_px)
+    np.testing.assert_allclose(goal_px, base.goal_px, atol=1e-9)  # the env's own goal
     env.close()

@@ -371,7 +371,7 @@ class PKMEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         """RGB frame from the task camera (or ``render_camera="scene"``) with the blue
         goal ghost and, with ``render_overlay``, current (circles) and goal (crosses)
-        features."""
+        features; the task camera's frame without them: ``camera_frame``."""
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None")
             return None
@@ -383,6 +383,14 @@ class PKMEnv(gym.Env):
             features_px=self.features_px.reshape(-1, 2) if overlay else None,
             goal_px=self.goal_px.reshape(-1, 2) if overlay else None,
         )
+
+    def camera_frame(self, at_goal: bool = False) -> np.ndarray:
+        """RGB uint8 frame (H, W, 3) of what the task camera sees now (``at_goal``: with
+        the arm at the task's goal): no goal ghost, no overlay, flat colours without
+        shadows. It is the frame the image features are detected in and what
+        ``image_obs=True`` observes, so a goal frame serves as ``pkm-gym servo --goal``.
+        Any ``render_mode``."""
+        return self._feature_frame(self._goal_data if at_goal else self.data)
 
     def close(self) -> None:
         self.frames.close()

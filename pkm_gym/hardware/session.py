@@ -74,6 +74,14 @@ class FrameViewer:
             cv2.imwrite(str(self.folder / f"step_{self.step - 1:04d}.png"), bgr)
 
 
+def clear_session(out: Path) -> None:
+    """Remove what a previous session wrote into ``out`` (its ``episodes.jsonl`` and
+    ``frames/step_*.png``), so that a session's folder holds that session only."""
+    (out / EPISODES).unlink(missing_ok=True)
+    for frame in (out / FRAMES).glob("step_*.png"):
+        frame.unlink()
+
+
 def dry_run_arm(robot: str, n_joints: int, q_deg: list[float] | None, max_step: float):
     """A dry-run arm with ``robot``'s first ``n_joints`` joint limits (its DH table's
     ranges), at ``q_deg`` (degrees; default: mid-range)."""
@@ -99,7 +107,8 @@ def camera_session(
     window: bool,
 ) -> dict[str, Any]:
     """One episode of ``controller_spec`` on the frames of ``source`` towards the markers
-    of ``goal_image``, the arm a dry run; the record is appended to ``out/episodes.jsonl``."""
+    of ``goal_image``, the arm a dry run; the record is written to ``out/episodes.jsonl``
+    and the frames to ``out/frames`` (what a previous session left there removed)."""
     goal = detect_goal(read_image(goal_image), n_points)
     frames = open_frames(source)
     first = next(frames, None)
@@ -113,8 +122,9 @@ def camera_session(
 
     camera = MarkerFeatures(chained(), n_points, (width, height))
     controller = controllers.make(controller_spec, servo_spec(arm, camera))
-    viewer = FrameViewer(out / FRAMES, window)
     out.mkdir(parents=True, exist_ok=True)
+    clear_session(out)
+    viewer = FrameViewer(out / FRAMES, window)
     record = servo(
         controller, arm, camera, goal, budget=steps, success_px=success_px, on_step=viewer
     )
@@ -138,10 +148,12 @@ def simulated_session(
     progress: bool = True,
 ) -> list[dict[str, Any]]:
     """``controller_spec`` through the simulated hardware path (``SimulatedScene``) on
-    each seed of ``suite``'s env; records streamed to ``out/episodes.jsonl``."""
+    each seed of ``suite``'s env; records streamed to ``out/episodes.jsonl`` (what a
+    previous session left in ``out`` removed)."""
     env = suite.make_env()
     records = []
     out.mkdir(parents=True, exist_ok=True)
+    clear_session(out)
     with RecordWriter(out / EPISODES) as writer:
         for seed in tqdm(suite.seeds, desc="servo", disable=not progress):
             scene = SimulatedScene(env, seed)

@@ -1,15 +1,19 @@
 """The hardware protocols implemented from a pkm-gym env's MuJoCo scene: an arm that
 moves the model's joints, and a camera whose frames are rendered and passed through the
 marker detector (never the model's projected features), so the path a real arm and
-camera take is tested end to end."""
+camera take is tested end to end; and a seeded task's start and goal frames as image
+files, for ``pkm-gym servo --camera`` and ``--goal``."""
 
 from __future__ import annotations
+
+from functools import partial
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-from pkm_gym.hardware.sources import MarkerFeatures
+from pkm_gym.hardware.sources import MarkerFeatures, detect_goal, write_image
 from pkm_gym.tasks import pose
 
 
@@ -49,16 +53,29 @@ class SimulatedScene:
         base = env.unwrapped
         env.reset(seed=seed)
         self.arm = SimulatedArm(env)
-        goal = mujoco.MjData(base.model)
-        pose(base.model, goal, base.q_goal)  # all joints, rad
-        render = base.frames.feature_frame
         n_points, colours = base.n_points, base.sensor.colours
-        goal_camera = MarkerFeatures(lambda: render(goal), n_points, base.image_size, colours)
+        goal_frame = partial(base.camera_frame, at_goal=True)
+        goal_camera = MarkerFeatures(goal_frame, n_points, base.image_size, colours)
         goal_reading = goal_camera.read()
         if not goal_reading.visible.all():
             raise ValueError(f"seed {seed}: the goal frame does not show every marker")
         self.goal_px = goal_reading.features_px
         self.arm.place(base.data.qpos)
         self.camera = MarkerFeatures(
-            lambda: render(self.arm.data), n_points, base.image_size, colours
+            lambda: base.frames.feature_frame(self.arm.data), n_points, base.image_size, colours
         )
+
+
+def write_task_frames(env: gym.Env, seed: int, goal: Path, start: Path | None = None) -> np.ndarray:
+    """Write the task camera's clean frame (``camera_frame``) of ``env``'s task ``seed``
+    at its goal to the image file ``goal`` and, given ``start``, at its start; the goal
+    features (2k,) px detected in the goal frame, as ``pkm-gym servo --goal`` will
+    detect them. ValueError, nothing written, where the goal frame misses a marker."""
+    base = env.unwrapped
+    env.reset(seed=seed)
+    goal_frame = base.camera_frame(at_goal=True)
+    goal_px = detect_goal(goal_frame, base.n_points)
+    write_image(goal, goal_frame)
+    if start is not None:
+        write_image(start, base.camera_frame())
+    return goal_px

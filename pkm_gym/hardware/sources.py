@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from pkm_gym.atomic_files import atomic_path
 from pkm_gym.envs.occlusion import detect_tracked
 from pkm_gym.features import detect_markers
 from pkm_gym.hardware.protocols import FeatureReading
@@ -50,6 +51,15 @@ def read_image(path: str | Path) -> np.ndarray:
     if bgr is None:
         raise ValueError(f"cannot read an image from {path}")
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def write_image(path: str | Path, frame: np.ndarray) -> None:
+    """Write the RGB uint8 ``frame`` (H, W, 3) to the image file ``path`` (its suffix
+    picks the format: .png keeps every pixel), complete or not at all; OSError when it
+    cannot."""
+    with atomic_path(path) as temporary:
+        if not cv2.imwrite(str(temporary), cv2.cvtColor(frame, cv2.COLOR_RGB2BGR)):
+            raise OSError(f"could not write {path}")
 
 
 def open_frames(source: str) -> Iterator[np.ndarray]:
