@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
+import shlex
 import sys
 from collections import Counter
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
@@ -17,8 +19,18 @@ from pkm_gym.robots import ROBOTS
 
 if TYPE_CHECKING:
     from pkm_gym.benchmarks.suites import Suite
+    from pkm_gym.controllers.training import TrainResult
 
 CAMERAS = ("eye_to_hand", "eye_in_hand", "fixed_cam", "wrist_cam")  # the MJCF names too
+#: The help of a video's ``--fps``: the rate without it, and that a rate given wins. The
+#: numbers are ``pkm_gym.video``'s and the envs' render_fps (a test checks they agree);
+#: importing them here would load OpenCV and MuJoCo for every command.
+FPS_HELP = (
+    "frames per second, kept as given; without it, the env's 20, except that an episode "
+    "too short to fill 2.5 s at 20 fps is slowed to fill it (4 fps at the slowest); the "
+    "first frame is held 0.5 s and the last at least 1 s, so that the video lasts at "
+    "least 4 s"
+)
 
 
 def _one_line(text: str) -> str:
@@ -99,10 +111,26 @@ def _non_negative(text: str) -> float:
     return _number(text, 0.0, above=False)
 
 
+def _reversed_range(text: str) -> str | None:
+    """The first range of ``text``, seeds as ``"9-0"``, that runs from high to low."""
+    for part in text.split(","):
+        match = re.fullmatch(r"\s*(\d+)\s*-\s*(\d+)\s*", part)
+        if match and int(match[1]) > int(match[2]):
+            return f"{int(match[1])}-{int(match[2])}"
+    return None
+
+
 def _seed_text(text: str) -> str:
-    """``text`` as given, once it parses as seeds with none repeated."""
+    """``text`` as given, once it parses as seeds with none repeated and no range
+    reversed."""
     from pkm_gym.benchmarks.suites import parse_seeds
 
+    reversed_range = _reversed_range(text)
+    if reversed_range is not None:
+        high, low = reversed_range.split("-")
+        raise argparse.ArgumentTypeError(
+            f"seed range {reversed_range} is reversed; did you mean {low}-{high}?"
+        )
     try:
         seeds = parse_seeds(text)
     except ValueError as error:
@@ -124,10 +152,9 @@ def _env_kwargs_text(text: str) -> str:
     return text
 
 
-def _output_folder(text: str) -> Path:
-    """A folder to write into, which need not exist; no file in the way."""
-    path = Path(text).expanduser()
-    for folder in (path, *path.parents):
+def _no_file_above(path: Path) -> Path:
+    """``path``, once no file stands where one of its folders would be."""
+    for folder in path.parents:
         if folder.exists():
             if not folder.is_dir():
                 raise argparse.ArgumentTypeError(f"{folder} is a file, not a folder")
@@ -135,14 +162,42 @@ def _output_folder(text: str) -> Path:
     return path
 
 
+def _output_folder(text: str) -> Path:
+    """A folder to write into, which need not exist; no file in the way."""
+    path = Path(text).expanduser()
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is a file, not a folder")
+    return _no_file_above(path)
+
+
 def _output_file(text: str) -> Path:
-    """A file to write, in a folder that exists."""
+    """A file to write, whose folders need not exist; no folder or file in the way."""
     path = Path(text).expanduser()
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{path} is a folder, not a file")
-    if not path.parent.is_dir():
-        raise argparse.ArgumentTypeError(f"folder {path.parent} does not exist")
-    return path
+    return _no_file_above(path)
+
+
+def _claim_output(path: Path, option: str, force: bool, folder: bool, run: bool = False) -> None:
+    """The rule of every command that writes: ``path`` (given as ``option``) is a new
+    file or folder, an empty folder, or, with ``force``, one that holds something; its
+    missing folders are then created (``folder``: ``path`` is a folder). ValueError in
+    one wording otherwise, before anything is written; ``run``: a bench folder holding
+    a run, which ``--resume`` finishes."""
+    if not force and path.is_file():
+        raise ValueError(f"{option} {path} exists: give a new file, or --force to replace it")
+    if not force and path.is_dir() and any(path.iterdir()):
+        resume = f"--resume {path} to finish its run, " if run else ""
+        raise ValueError(
+            f"{option} {path} is not empty: give a new or empty folder, {resume}"
+            "or --force to write over it"
+        )
+    (path if folder else path.parent).mkdir(parents=True, exist_ok=True)
+
+
+def _count(number: int, noun: str) -> str:
+    """``"1 episode"``, ``"2 episodes"``: ``number`` and ``noun``, plural unless one."""
+    return f"{number} {noun}" if number == 1 else f"{number} {noun}s"
 
 
 def _parse_q(text: str) -> np.ndarray:
@@ -157,6 +212,7 @@ def _parse_q(text: str) -> np.ndarray:
 def _render_model(args: argparse.Namespace) -> int:
     from pkm_gym.model_view import render_model_view
 
+    _claim_output(args.out, "--out", args.force, folder=False)
     summary = render_model_view(args.robot, args.camera, args.out, args.q, args.size, args.seed)
     print(summary)
     return 0
@@ -168,6 +224,7 @@ DEFAULT_CONTROLLERS = "pkm,pkm[law=gradient],broyden,ibvs-exact,ibvs-goal"
 def _demo(args: argparse.Namespace) -> int:
     from pkm_gym.benchmarks.demo import describe, run_demo
 
+    _claim_output(args.out, "--out", args.force, folder=True)
     record = run_demo(args.out, args.seed, args.gif, fps=args.fps)
     print(describe(record, args.out))
     return 0
@@ -214,12 +271,19 @@ def _servo(args: argparse.Namespace) -> int:
         raise ValueError("need --steps >= 1 and --success-px > 0")
     if args.env is not None:
         suite = ad_hoc_suite(args.env, args.env_kwargs or "", args.seeds or "0-9")
+        _claim_output(args.out, "--out", args.force, folder=True)
         records = simulated_session(suite, args.controller, args.out, args.steps, not args.quiet)
+        (row,) = summarise(records)
+        print(
+            f"{_count(row['episodes'], 'episode')} of {args.controller}: "
+            f"{row['success_rate']:.0%} solved; records in {args.out / 'episodes.jsonl'}"
+        )
     else:
         if args.goal is None:
             raise ValueError("--camera needs --goal, an image of the markers at the goal")
         arm = dry_run_arm(args.robot, args.joints, args.q, args.max_step)
-        record = camera_session(
+        _claim_output(args.out, "--out", args.force, folder=True)
+        camera_session(
             args.controller,
             args.camera,
             args.goal,
@@ -230,13 +294,11 @@ def _servo(args: argparse.Namespace) -> int:
             args.success_px,
             args.window,
         )
-        records = [record]
-        print(f"the dry-run arm was sent {len(arm.commands)} commands (rad, in the record)")
-    (row,) = summarise(records)
-    print(
-        f"{row['episodes']} episodes of {args.controller}: {row['success_rate']:.0%} solved; "
-        f"records in {args.out / 'episodes.jsonl'}"
-    )
+        print(
+            f"1 episode of {args.controller} on {args.camera}: the arm did not move: frames "
+            f"only; the dry-run arm was sent {_count(len(arm.commands), 'command')} (rad, "
+            f"in the record); records in {args.out / 'episodes.jsonl'}"
+        )
     return 0
 
 
@@ -260,7 +322,10 @@ def _replay(args: argparse.Namespace) -> int:
             f"{result.suite} / seed {result.seed} / {result.controller}: "
             f"{result.identical}/{result.steps} actions identical{first}"
         )
-    print(f"{replayed} episodes replayed, {replayed - differing} with every action identical")
+    print(
+        f"{_count(replayed, 'episode')} replayed, {replayed - differing} with every action "
+        "identical"
+    )
     return 1 if differing and args.controller is None else 0
 
 
@@ -290,15 +355,17 @@ def _trusting(suite: Suite) -> Suite:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    import shlex
     import signal
 
     from pkm_gym.benchmarks.harness import BACKENDS
     from pkm_gym.benchmarks.preferences import load_preferences
+    from pkm_gym.benchmarks.run_folder import holds_run
     from pkm_gym.benchmarks.session import bench
 
     preferences = load_preferences(args.config)
     folder, resume = _bench_folder(args, preferences.out)
+    if not resume and holds_run(folder):  # a user's own folder is refused by bench itself
+        _claim_output(folder, "--out", args.force, folder=True, run=True)
     backend = args.backend or preferences.backend or "local"
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
@@ -326,14 +393,14 @@ def _bench(args: argparse.Namespace) -> int:
     if result.stopped_by is not None:
         print(
             f"stopped by {signal.Signals(result.stopped_by).name}: {result.recorded} of "
-            f"{result.planned} episodes recorded in {folder}; resume with: "
+            f"{_count(result.planned, 'episode')} recorded in {folder}; resume with: "
             f"pkm-gym bench --resume {shlex.quote(str(folder))}",
             file=sys.stderr,
         )
         return 128 + result.stopped_by
     print((folder / "summary.md").read_text(), end="")
     recovered = f" ({result.recovered} recorded before)" if result.recovered else ""
-    print(f"{result.ran} episodes in {result.wall_s:.0f} s{recovered}; wrote {folder}")
+    print(f"{_count(result.ran, 'episode')} in {result.wall_s:.0f} s{recovered}; wrote {folder}")
     return 0
 
 
@@ -349,22 +416,36 @@ def _report(args: argparse.Namespace) -> int:
         raise ValueError(f"{path} holds no records yet")
     write_report(records, args.folder)
     print((args.folder / "summary.md").read_text(), end="")
-    print(f"{len(records)} episodes; wrote the report in {args.folder}")
+    print(f"{_count(len(records), 'episode')}; wrote the report in {args.folder}")
     return 0
 
 
-def _train(args: argparse.Namespace) -> int:
-    import json
-    import shlex
+def _train_summary(result: TrainResult) -> dict[str, Any]:
+    """``train``'s ``TrainResult`` as JSON values (paths as text, numbers as numbers),
+    with the controller that runs the policy and the files it loads (``sb3:FOLDER``
+    reads those, never the pickle-based model.zip)."""
+    from pkm_gym.controllers.policy_files import DESCRIPTION_FILE, NORMALIZER_FILE, WEIGHTS_FILE
 
+    summary = {
+        key: str(value) if isinstance(value, Path) else value for key, value in vars(result).items()
+    }
+    loaded = [result.folder / name for name in (DESCRIPTION_FILE, WEIGHTS_FILE, NORMALIZER_FILE)]
+    summary["controller"] = f"sb3:{result.folder}"
+    summary["controller_files"] = [str(path) for path in loaded if path.is_file()]
+    return summary
+
+
+def _train(args: argparse.Namespace) -> int:
     from pkm_gym.benchmarks.suites import ad_hoc_suite
-    from pkm_gym.controllers.training import train
 
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", "0")
+    _claim_output(args.out, "--out", args.force, folder=True)
     if args.algo in ("dagger", "bc"):
         return _imitate(args, suite.env_id, suite.env_kwargs)
     if args.algo == "jacobian":
         return _teach_jacobian(args, suite.env_id, suite.env_kwargs)
+    from pkm_gym.controllers.training import train
+
     result = train(
         args.algo,
         suite.env_id,
@@ -377,15 +458,13 @@ def _train(args: argparse.Namespace) -> int:
         num_envs=args.num_envs,
         command="pkm-gym " + shlex.join(sys.argv[1:]),
     )
-    print(json.dumps({k: str(v) for k, v in vars(result).items()}, indent=2))
+    print(json.dumps(_train_summary(result), indent=2))
     return 0
 
 
 def _teach_jacobian(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
     """A learned Jacobian (controllers/jacobian_training.py) from ``--steps`` random moves
     of ``--num-envs`` arms (default 1024)."""
-    import shlex
-
     from pkm_gym.controllers.jacobian_training import JacobianConfig, teach_jacobian
 
     arms = args.num_envs if args.num_envs > 1 else JacobianConfig.arms
@@ -400,8 +479,6 @@ def _teach_jacobian(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> 
 
 def _imitate(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
     """DAgger (or BC: beta 1 throughout) from pkm, ``--steps`` env steps of collection."""
-    import shlex
-
     from pkm_gym.controllers.imitation import DaggerConfig, imitate
 
     arms = args.num_envs if args.num_envs > 1 else DaggerConfig.arms
@@ -422,13 +499,14 @@ def _video(args: argparse.Namespace) -> int:
 
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", str(args.seed))
     spec = trusted(args.controller) if args.trust_model else args.controller
+    _claim_output(args.out, "--out", args.force, folder=False)
     record = record_video(suite, spec, args.seed, args.out, args.fps)
     outcome = "solved" if record["success"] else f"failed ({record['failure']})"
     video = record["video"]
     print(
         f"{record['suite']}, {args.controller}, seed {args.seed}: {outcome} in "
-        f"{record['iterations']} iterations, final error {record['final_px']:.2f} px; "
-        f"wrote {args.out} ({video['frames']} frames at {video['fps']:g} fps, "
+        f"{_count(record['iterations'], 'iteration')}, final error {record['final_px']:.2f} "
+        f"px; wrote {args.out} ({_count(video['frames'], 'frame')} at {video['fps']:g} fps, "
         f"{video['seconds']:.1f} s)"
     )
     return 0
@@ -437,20 +515,54 @@ def _video(args: argparse.Namespace) -> int:
 def _perf(args: argparse.Namespace) -> int:
     from pkm_gym.benchmarks.perf import run_perf, table
 
+    _claim_output(args.out, "--out", args.force, folder=False)
     result = run_perf(args.out, args.quick, progress=not args.quiet)
     print(table(result), end="")
     print(f"{result['machine']}; wrote {args.out}")
     return 0
 
 
+def _goal_image(args: argparse.Namespace) -> int:
+    from pkm_gym.benchmarks.suites import ad_hoc_suite
+    from pkm_gym.hardware.simulated import write_task_frames
+
+    files = [("--out", args.out)] + ([("--start", args.start)] if args.start else [])
+    for option, path in files:
+        if path.suffix.lower() != ".png":
+            raise ValueError(f"{option} must be a .png file (lossless: marker colours kept)")
+    if args.start is not None and args.start.resolve() == args.out.resolve():
+        raise ValueError("--start and --out name the same file")
+    suite = ad_hoc_suite(args.env, args.env_kwargs or "", str(args.seed))
+    for option, path in files:
+        _claim_output(path, option, args.force, folder=False)
+    env = suite.make_env()
+    try:
+        goal_px = write_task_frames(env, args.seed, args.out, args.start)
+        joints = env.unwrapped.n_joints
+    finally:
+        env.close()
+    markers = ", ".join(f"({x:.1f}, {y:.1f})" for x, y in goal_px.reshape(-1, 2))
+    start = f" and its start to {args.start}" if args.start else ""
+    print(f"wrote the goal of {suite.label}, seed {args.seed}, to {args.out}{start}")
+    print(f"goal markers (px): {markers}")
+    camera = shlex.quote(str(args.start.parent)) if args.start else "FRAMES"
+    print(
+        f"try: pkm-gym servo --camera {camera} --goal {shlex.quote(str(args.out))} "
+        f"--joints {joints} --out DIR"
+    )
+    return 0
+
+
 def _figures(args: argparse.Namespace) -> int:
     from pkm_gym.benchmarks.figures import make_figures
 
+    _claim_output(args.out, "--out", args.force, folder=True)
     checks = make_figures(args.out, quick=args.quick)
     for check in checks:
         print(f"{'holds' if check.holds else 'FAILS'}  {check.figure}: {check.measured}")
     held = sum(check.holds for check in checks)
-    print(f"{held} of {len(checks)} checks hold; wrote {args.out / 'figures.md'}")
+    verb = "holds" if held == 1 else "hold"
+    print(f"{held} of {_count(len(checks), 'check')} {verb}; wrote {args.out / 'figures.md'}")
     return 0
 
 
@@ -466,6 +578,14 @@ def _add_env_arguments(parser: argparse.ArgumentParser, seeds: bool) -> None:
     )
     if seeds:
         parser.add_argument("--seeds", type=_seed_text, help="seeds: 0-99, or 1,5,9 (default 0-9)")
+
+
+def _add_force_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write over an existing output (a file, or a folder that holds files)",
+    )
 
 
 def _add_trust_argument(parser: argparse.ArgumentParser) -> None:
@@ -512,6 +632,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument(
         "--seed", type=int, default=0, help="seed of the eye_in_hand configuration search"
     )
+    _add_force_argument(render)
     render.set_defaults(handler=_render_model)
 
     demo = commands.add_parser(
@@ -527,9 +648,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--fps",
         type=_positive,
         default=None,
-        help="frames per second of the video (default: the env's, 20); the first and last "
-        "frames are held so that it lasts at least 4 s",
+        help=FPS_HELP + "; demo.gif without it: 10 fps",
     )
+    _add_force_argument(demo)
     demo.set_defaults(handler=_demo)
 
     bench = commands.add_parser(
@@ -619,6 +740,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="arms of the native vector env stepped together (default 1: one env)",
     )
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_force_argument(train)
     train.set_defaults(handler=_train)
 
     video = commands.add_parser("video", help="one episode of a controller as mp4 or GIF")
@@ -626,13 +748,8 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--controller", default="pkm", help="controller spec (see bench)")
     video.add_argument("--seed", type=int, default=0, help="task seed")
     video.add_argument("--out", type=_output_file, required=True, help="FILE.mp4 or FILE.gif")
-    video.add_argument(
-        "--fps",
-        type=_positive,
-        default=None,
-        help="frames per second (default: the env's, 20); the first and last frames are "
-        "held so that the video lasts at least 4 s",
-    )
+    video.add_argument("--fps", type=_positive, default=None, help=FPS_HELP)
+    _add_force_argument(video)
     _add_trust_argument(video)
     video.set_defaults(handler=_video)
 
@@ -642,6 +759,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     perf.add_argument("--quick", action="store_true", help="few steps (a smoke run)")
     perf.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_force_argument(perf)
     perf.set_defaults(handler=_perf)
 
     figures = commands.add_parser(
@@ -651,6 +769,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", type=_output_folder, default=Path("docs/figures"), help="output folder"
     )
     figures.add_argument("--quick", action="store_true", help="coarse sampling (a smoke run)")
+    _add_force_argument(figures)
     figures.set_defaults(handler=_figures)
 
     servo = commands.add_parser(
@@ -661,7 +780,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     servo.add_argument("--camera", help="a camera index (0), a video file or a folder of images")
     servo.add_argument(
-        "--goal", type=Path, help="with --camera: an image of the markers at the goal"
+        "--goal",
+        type=Path,
+        help="with --camera: an image of the markers at the goal (pkm-gym goal-image "
+        "writes a simulated task's)",
     )
     servo.add_argument(
         "--arm",
@@ -697,11 +819,32 @@ def build_parser() -> argparse.ArgumentParser:
         "otherwise they are written to OUT/frames",
     )
     servo.add_argument(
-        "--out", type=Path, required=True, help="folder for episodes.jsonl and frames"
+        "--out",
+        type=_output_folder,
+        required=True,
+        help="folder for episodes.jsonl and frames (new or empty)",
     )
     servo.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_force_argument(servo)
     _add_env_arguments(servo, seeds=True)
     servo.set_defaults(handler=_servo)
+
+    goal = commands.add_parser(
+        "goal-image",
+        help="the task camera's frame of a seeded task at its goal (and start) as PNG "
+        "files, without the ghost or overlays: servo --goal and --camera take them",
+    )
+    _add_env_arguments(goal, seeds=False)
+    goal.add_argument("--seed", type=int, default=0, help="task seed")
+    goal.add_argument("--out", type=_output_file, required=True, help="PNG file of the goal")
+    goal.add_argument(
+        "--start",
+        type=_output_file,
+        default=None,
+        help="also a PNG file of the start, e.g. in a folder of its own for servo --camera",
+    )
+    _add_force_argument(goal)
+    goal.set_defaults(handler=_goal_image)
 
     replay = commands.add_parser(
         "replay",

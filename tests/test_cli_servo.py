@@ -41,7 +41,9 @@ def test_servo_on_an_image_folder_logs_commands_frames_and_a_replayable_record(
     goal = camera_folder.parent / "goal.png"
     argv = ["servo", "--camera", str(camera_folder), "--goal", str(goal), "--joints", "3"]
     assert main([*argv, "--out", str(out)]) == 0
-    assert "sent 6 commands" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "1 episode of pkm on" in printed and "the arm did not move: frames only" in printed
+    assert "sent 6 commands" in printed and "solved" not in printed
     (record,) = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     assert record["failure"] == "source_ended" and record["iterations"] == 6
     assert record["steps"]["actions"]["shape"] == [5, 3]  # the sixth led to no frame
@@ -55,8 +57,12 @@ def test_servo_through_the_simulated_path_and_its_usage_errors(tmp_path, capsys)
     argv = ["servo", "--env", ENV_ID, "--env-kwargs", json.dumps(KWARGS), "--seeds", "0-1"]
     assert main([*argv, "--out", str(out), "--quiet"]) == 0
     assert "2 episodes of pkm" in capsys.readouterr().out
+    one = ["servo", "--env", ENV_ID, "--env-kwargs", json.dumps(KWARGS), "--seeds", "1"]
+    assert main([*one, "--out", str(out), "--quiet", "--force"]) == 0  # replaced, not appended
+    assert "1 episode of pkm: " in capsys.readouterr().out
+    assert len((out / "episodes.jsonl").read_text().splitlines()) == 1
     with pytest.raises(SystemExit) as exit_info:
-        main(["servo", "--camera", "0", "--out", str(out)])
+        main(["servo", "--camera", "0", "--out", str(tmp_path / "new")])
     assert exit_info.value.code == 2
     assert "--camera needs --goal" in capsys.readouterr().err
     with pytest.raises(SystemExit):
@@ -64,3 +70,19 @@ def test_servo_through_the_simulated_path_and_its_usage_errors(tmp_path, capsys)
     assert "give --camera" in capsys.readouterr().err
     assert main(["replay", str(out), "--controller", "ibvs-exact"]) == 0
     assert "skipped, ibvs-exact reads privileged info" in capsys.readouterr().out
+
+
+def test_the_hardware_docs_try_runs_from_a_goal_image_and_a_start_frame(tmp_path, capsys) -> None:
+    goal, start = tmp_path / "try" / "goal.png", tmp_path / "try" / "frames" / "start.png"
+    task = ["--env", ENV_ID, "--seed", "3"]
+    assert main(["goal-image", *task, "--out", str(goal), "--start", str(start)]) == 0
+    printed = capsys.readouterr().out
+    assert f"pkm-gym servo --camera {start.parent} --goal {goal} --joints 6" in printed
+    out = tmp_path / "try" / "servo"
+    argv = ["servo", "--camera", str(start.parent), "--goal", str(goal), "--joints", "6"]
+    assert main([*argv, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "the arm did not move: frames only" in printed and "sent 1 command " in printed
+    assert [p.name for p in (out / "frames").iterdir()] == ["step_0000.png"]
+    (record,) = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert record["failure"] == "source_ended" and record["iterations"] == 1
