@@ -20,6 +20,8 @@ from pkm_gym.benchmarks.suites import (
     unique_seeds,
 )
 
+from pkm_gym.nesting import check_nesting, nesting_error
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:
@@ -35,11 +37,19 @@ def read_toml(path: Path) -> dict[str, Any]:
     syntax."""
     try:
         with open(path, "rb") as file:
-            return tomllib.load(file)
+            return _checked(tomllib.load(file), str(path))
     except FileNotFoundError:
         raise ValueError(f"no such file: {path}") from None
+    except RecursionError:
+        raise nesting_error(str(path)) from None
     except tomllib.TOMLDecodeError as error:
         raise ValueError(f"{path} is not valid TOML: {error}") from None
+
+
+def _checked(tables: dict[str, Any], source: str) -> dict[str, Any]:
+    """``tables``, once they hold at most ``MAX_NESTING`` levels."""
+    check_nesting(tables, source)
+    return tables
 
 
 def check_keys(table: dict[str, Any], valid: tuple[str, ...], where: str) -> None:
@@ -129,7 +139,9 @@ def loads_suites(text: str, source: str = "<string>") -> list[Suite]:
     """Suites from TOML text; ``source`` names it in errors. A top-level ``controllers``
     list is the default of every suite that gives none."""
     try:
-        tables = tomllib.loads(text)
+        tables = _checked(tomllib.loads(text), source)
+    except RecursionError:
+        raise nesting_error(source) from None
     except tomllib.TOMLDecodeError as error:
         raise ValueError(f"{source} is not valid TOML: {error}") from None
     return _suites_from(tables, source)

@@ -5,6 +5,7 @@ run, under a unique name. Seeds make every episode reproducible bit for bit
 from __future__ import annotations
 
 import json
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -12,6 +13,7 @@ from typing import Any
 import gymnasium as gym
 
 import pkm_gym  # noqa: F401  (registers the env ids)
+from pkm_gym.nesting import loads_json
 
 # Tasks within 1 rad per joint of the goal: local visual servoing, what these
 # controllers are for (the shipped suites set it in their TOML files).
@@ -61,29 +63,47 @@ class Suite:
         return gym.make(self.env_id, **{"privileged_info": True, **self.env_kwargs, **extra})
 
 
+#: The most seeds one suite may run (one episode each per controller); more are refused
+#: before any is listed.
+MAX_SEEDS = 1_000_000
+
+
 def parse_seeds(text: str) -> tuple[int, ...]:
-    """Seeds from ``"0-99"``, ``"3"`` or ``"1,5,9"`` (ranges inclusive)."""
-    seeds: list[int] = []
+    """Seeds from ``"0-99"``, ``"3"`` or ``"1,5,9"`` (ranges inclusive), in time linear
+    in their count; ValueError for bad text, a negative seed, a reversed range, a seed
+    given twice or more than ``MAX_SEEDS`` seeds."""
+    spans: list[tuple[int, int]] = []
     try:
         for part in text.split(","):
             if "-" in part.strip()[1:]:
                 first, last = part.split("-", 1)
-                seeds.extend(range(int(first), int(last) + 1))
+                spans.append((int(first), int(last)))
             else:
-                seeds.append(int(part))
+                spans.append((int(part), int(part)))
     except ValueError as error:
         raise ValueError(f"seeds must look like 0-99 or 1,5,9; got {text!r}") from error
-    if not seeds or min(seeds) < 0:
-        raise ValueError(f"seeds must be non-negative and non-empty; got {text!r}")
+    if min(min(span) for span in spans) < 0:
+        raise ValueError(f"seeds must be non-negative; got {text!r}")
+    for first, last in spans:
+        if first > last:
+            raise ValueError(f"seed range {first}-{last} is reversed; did you mean {last}-{first}?")
+    _check_count(sum(last - first + 1 for first, last in spans))
+    seeds = [seed for first, last in spans for seed in range(first, last + 1)]
     return unique_seeds(seeds, repr(text))
 
 
+def _check_count(count: int) -> None:
+    if count > MAX_SEEDS:
+        raise ValueError(f"{count} seeds are more than a suite may run (at most {MAX_SEEDS})")
+
+
 def unique_seeds(seeds: list[int], given: str) -> tuple[int, ...]:
-    """``seeds`` as a tuple; ValueError naming a seed given twice (its episode would be
-    run and counted twice)."""
-    twice = sorted({seed for seed in seeds if seeds.count(seed) > 1})
-    if twice:
-        raise ValueError(f"seed {twice[0]} is given twice in {given}")
+    """``seeds`` as a tuple; ValueError naming the smallest seed given twice (its episode
+    would be run and counted twice), or for more than ``MAX_SEEDS`` seeds."""
+    _check_count(len(seeds))
+    if len(set(seeds)) < len(seeds):
+        twice = min(seed for seed, count in Counter(seeds).items() if count > 1)
+        raise ValueError(f"seed {twice} is given twice in {given}")
     return tuple(seeds)
 
 
@@ -117,7 +137,7 @@ def ad_hoc_suite(
     """A suite from command-line text, with a clear error for unknown ids or bad JSON."""
     check_env_id(env_id)
     try:
-        kwargs = json.loads(env_kwargs_json) if env_kwargs_json else {}
+        kwargs = loads_json(env_kwargs_json, "--env-kwargs") if env_kwargs_json else {}
     except json.JSONDecodeError as error:
         raise ValueError(f"--env-kwargs is not valid JSON: {error}") from error
     if not isinstance(kwargs, dict):

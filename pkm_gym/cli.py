@@ -5,10 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import shlex
 import sys
-from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -111,42 +109,27 @@ def _non_negative(text: str) -> float:
     return _number(text, 0.0, above=False)
 
 
-def _reversed_range(text: str) -> str | None:
-    """The first range of ``text``, seeds as ``"9-0"``, that runs from high to low."""
-    for part in text.split(","):
-        match = re.fullmatch(r"\s*(\d+)\s*-\s*(\d+)\s*", part)
-        if match and int(match[1]) > int(match[2]):
-            return f"{int(match[1])}-{int(match[2])}"
-    return None
-
-
 def _seed_text(text: str) -> str:
-    """``text`` as given, once it parses as seeds with none repeated and no range
-    reversed."""
+    """``text`` as given, once it parses as seeds (``suites.parse_seeds``)."""
     from pkm_gym.benchmarks.suites import parse_seeds
 
-    reversed_range = _reversed_range(text)
-    if reversed_range is not None:
-        high, low = reversed_range.split("-")
-        raise argparse.ArgumentTypeError(
-            f"seed range {reversed_range} is reversed; did you mean {low}-{high}?"
-        )
     try:
-        seeds = parse_seeds(text)
+        parse_seeds(text)
     except ValueError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
-    repeated = sorted(seed for seed, count in Counter(seeds).items() if count > 1)
-    if repeated:
-        raise argparse.ArgumentTypeError(f"seed {repeated[0]} is given twice in {text!r}")
     return text
 
 
 def _env_kwargs_text(text: str) -> str:
     """``text`` as given, once it parses as a JSON object."""
+    from pkm_gym.nesting import loads_json
+
     try:
-        kwargs = json.loads(text) if text else {}
+        kwargs = loads_json(text, "the JSON") if text else {}
     except json.JSONDecodeError as error:
         raise argparse.ArgumentTypeError(f"not valid JSON: {error}") from None
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
     if not isinstance(kwargs, dict):
         raise argparse.ArgumentTypeError(f"must be a JSON object, got {text!r}")
     return text

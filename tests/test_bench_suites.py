@@ -4,12 +4,24 @@ from pkm-gym.toml."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
 from pkm_gym.benchmarks.preferences import load_preferences
 from pkm_gym.benchmarks.suite_toml import dumps_suites, loads_suites
-from pkm_gym.benchmarks.suites import Suite, format_seeds, get_suite, parse_seeds, shipped_suites
+from pkm_gym.benchmarks.suites import (
+    MAX_SEEDS,
+    Suite,
+    ad_hoc_suite,
+    format_seeds,
+    get_suite,
+    parse_seeds,
+    shipped_suites,
+    unique_seeds,
+)
+
+from pkm_gym.nesting import MAX_NESTING
 
 COMMON = ("pkm", "pkm[law=gradient]", "broyden", "ibvs-exact", "ibvs-goal")
 PUMA = "pkm_gym/Puma560EyeToHand-v0"
@@ -165,6 +177,46 @@ def test_a_seed_given_twice_is_refused_in_text_and_in_a_toml_list() -> None:
         loads_suites(text)
 
 
+def test_a_million_seeds_parse_and_more_are_refused_before_any_is_listed() -> None:
+    assert parse_seeds(f"0-{MAX_SEEDS - 1}") == tuple(range(MAX_SEEDS))
+    assert parse_seeds(",".join(map(str, range(1000)))) == tuple(range(1000))
+    for text in ("0-99999999", "0-9999999999", f"0-{MAX_SEEDS - 1},{MAX_SEEDS}"):
+        with pytest.raises(ValueError, match=f"at most {MAX_SEEDS}") as error:
+            parse_seeds(text)
+        assert "\n" not in str(error.value)
+    with pytest.raises(ValueError, match=f"at most {MAX_SEEDS}"):
+        unique_seeds(list(range(MAX_SEEDS + 1)), "a list")
+    huge = SUITE.replace('"0-2"', '"0-99999999"')
+    with pytest.raises(ValueError, match=r"mine.toml: suite 1 \('a'\): 100000000 seeds"):
+        loads_suites(huge, "mine.toml")
+
+
+@pytest.mark.parametrize(("text", "wrong"), [("5-3", "5-3"), ("0,9-0", "9-0"), ("2-1,0", "2-1")])
+def test_a_reversed_range_is_named_in_text_and_in_a_suite_file(text: str, wrong: str) -> None:
+    high, low = wrong.split("-")
+    message = f"seed range {wrong} is reversed; did you mean {low}-{high}?"
+    with pytest.raises(ValueError, match=re.escape(message)):
+        parse_seeds(text)
+    with pytest.raises(ValueError, match=re.escape(f"mine.toml: suite 1 ('a'): {message}")):
+        loads_suites(SUITE.replace('"0-2"', f'"{text}"'), "mine.toml")
+
+
+@pytest.mark.parametrize(
+    "value",
+    ["[" * 100_000 + "]" * 100_000, "{ b = " * 2000 + "1" + " }" * 2000, "[" * 70 + "]" * 70],
+    ids=["arrays 100000 deep", "tables 2000 deep", "arrays 70 deep"],
+)
+def test_a_deeply_nested_suite_file_is_one_error(tmp_path, value: str) -> None:
+    text = SUITE.replace("{ n_joints = 3 }", f"{{ n_joints = 3, deep = {value} }}")
+    message = f"is nested deeper than {MAX_NESTING} levels"
+    with pytest.raises(ValueError, match=f"^mine.toml {message}$"):
+        loads_suites(text, "mine.toml")
+    path = tmp_path / "deep.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=f"deep.toml {message}$"):
+        get_suite(str(path))
+
+
 def test_the_heldout_suite_scores_holding_on_the_evaluation_stream() -> None:
     """Every held-out suite runs its episodes to the step limit (no end at first contact)
     on seeds of the evaluation stream, which no trainer resets an env with."""
@@ -175,3 +227,9 @@ def test_the_heldout_suite_scores_holding_on_the_evaluation_stream() -> None:
     for suite in suites:
         assert suite.env_kwargs["terminate_on_success"] is False
         assert len(suite.seeds) == 100 and min(suite.seeds) >= EVALUATION_SEEDS_FROM
+
+
+def test_deeply_nested_env_kwargs_text_is_one_error() -> None:
+    for deep in ("[" * 100_000 + "]" * 100_000, '{"a": ' * 65 + "1" + "}" * 65):
+        with pytest.raises(ValueError, match=f"^--env-kwargs is nested deeper than {MAX_NESTING}"):
+            ad_hoc_suite(PUMA, deep, "0")

@@ -68,6 +68,8 @@ BAD_INPUTS = [
     (BENCH + ["--seeds", "-1"], 2, ["--seeds", "-1"]),
     (BENCH + ["--seeds", "5-3"], 2, ["--seeds", "seed range 5-3 is reversed; did you mean 3-5?"]),
     (BENCH + ["--seeds", "0,9-0"], 2, ["seed range 9-0 is reversed; did you mean 0-9?"]),
+    (BENCH + ["--seeds", "0-99999999"], 2, ["--seeds", "100000000 seeds", "at most 1000000"]),
+    (BENCH + ["--seeds", "0-9999999999"], 2, ["--seeds", "10000000000 seeds", "at most"]),
     (BENCH + ["--out", "{tmp}/a_file"], 2, ["--out", "a_file", "not a folder"]),
     (BENCH + ["--out", "{tmp}/a_file/run"], 2, ["--out", "a_file", "not a folder"]),
     (["bench", "--suite", "nope", "--out", "{tmp}/run"], 2, ["nope"]),
@@ -137,6 +139,20 @@ def test_bad_input_is_one_line_with_its_status(tmp_path, capsys, arguments, stat
     assert all(not line.startswith("usage:") for line in usage[1:]), err
     for word in words:
         assert word in lines[0], (word, lines[0])
+
+
+@pytest.mark.parametrize("depth", [65, 100_000])
+@pytest.mark.parametrize("command", [BENCH, VIDEO], ids=["bench", "video"])
+def test_deeply_nested_env_kwargs_are_one_line(tmp_path, capsys, command, depth) -> None:
+    deep = '{"a": ' * depth + "1" + "}" * depth
+    with pytest.raises(SystemExit) as exit_info:
+        main(_argv(command + ["--env-kwargs", deep], tmp_path))
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "Traceback" not in err
+    assert err.splitlines()[0] == (
+        f"pkm-gym {command[0]}: error: argument --env-kwargs: the JSON is nested deeper "
+        "than 64 levels"
+    )
 
 
 def test_debug_shows_the_exception(tmp_path) -> None:
