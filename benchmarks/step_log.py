@@ -7,6 +7,7 @@ visibility masks only where some point was hidden."""
 from __future__ import annotations
 
 import base64
+import math
 import zlib
 from typing import Any
 
@@ -16,6 +17,9 @@ from pkm_gym.measurement import Measurement, ServoSpec
 
 #: The dtypes a packed array may have (little-endian, named as numpy names them).
 PACKED_DTYPES = ("<f8", "<f4", "|b1")
+#: The most bytes one packed array may declare, 64 MiB: 10,000 steps of 12 features
+#: as float64 take under 1 MiB.
+MAX_PACKED_BYTES = 64 * 2**20
 
 
 def pack(array: np.ndarray, dtype: str) -> dict[str, Any]:
@@ -29,15 +33,32 @@ def pack(array: np.ndarray, dtype: str) -> dict[str, Any]:
 
 
 def unpack(packed: dict[str, Any]) -> np.ndarray:
-    """The array ``pack`` wrote; ValueError for anything else."""
+    """The array ``pack`` wrote; ValueError for anything else. The data are inflated no
+    further than the bytes the shape and dtype declare, themselves at most
+    ``MAX_PACKED_BYTES``: a log that expands past them is refused before it does."""
     try:
-        dtype, shape = packed["dtype"], [int(n) for n in packed["shape"]]
+        dtype, shape = packed["dtype"], packed["shape"]
         if dtype not in PACKED_DTYPES:
             raise ValueError(f"dtype {dtype!r} is not one of {PACKED_DTYPES}")
-        raw = zlib.decompress(base64.b64decode(packed["zlib_b64"], validate=True))
+        if not isinstance(shape, list) or not all(_size(n) for n in shape):
+            raise ValueError(f"shape {shape!r} is not a list of sizes (integers >= 0)")
+        size = math.prod(shape) * np.dtype(dtype).itemsize
+        if size > MAX_PACKED_BYTES:
+            raise ValueError(f"shape {shape} declares {size} bytes, over {MAX_PACKED_BYTES}")
+        inflater = zlib.decompressobj()
+        raw = inflater.decompress(base64.b64decode(packed["zlib_b64"], validate=True), size + 1)
+        if len(raw) > size:
+            raise ValueError(f"its data expand past the {size} bytes of shape {shape} {dtype}")
+        if len(raw) < size or not inflater.eof:
+            raise ValueError(f"its data hold {len(raw)} of the {size} bytes of shape {shape}")
         return np.frombuffer(raw, dtype=np.dtype(dtype)).reshape(shape)
     except (KeyError, TypeError, ValueError, zlib.error) as error:
         raise ValueError(f"not a packed array: {error}") from error
+
+
+def _size(value: Any) -> bool:
+    """Whether ``value`` is an array size: an integer >= 0, not a bool."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
 
 
 class StepLog:

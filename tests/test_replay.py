@@ -3,14 +3,16 @@ for bit, after a trip through ``episodes.jsonl``; another controller does not.""
 
 from __future__ import annotations
 
+import base64
 import json
+import zlib
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from pkm_gym.benchmarks.episode import make_controller, run_episode
 from pkm_gym.benchmarks.replay import replay_record
-from pkm_gym.benchmarks.step_log import logged_measurements, pack, unpack
+from pkm_gym.benchmarks.step_log import MAX_PACKED_BYTES, logged_measurements, pack, unpack
 
 import pkm_gym  # noqa: F401  (registers the ids)
 
@@ -74,3 +76,31 @@ def test_packed_arrays_round_trip_exactly() -> None:
     for array, dtype in [(rng.normal(size=(7, 8)), "<f8"), (rng.random((3, 2)) > 0.5, "|b1")]:
         back = unpack(pack(array, dtype))
         assert back.dtype == np.dtype(dtype) and np.array_equal(back, array)
+
+
+def _bomb(declared: list[int], expands_to: int) -> dict:
+    """A packed float64 array declaring ``declared`` whose data inflate to ``expands_to``
+    zero bytes (built in pieces, so that the test itself stays small)."""
+    deflater, piece = zlib.compressobj(9), bytes(2**20)
+    data = b"".join(deflater.compress(piece) for _ in range(expands_to // len(piece)))
+    data += deflater.flush()
+    return {"shape": declared, "dtype": "<f8", "zlib_b64": base64.b64encode(data).decode()}
+
+
+def test_a_packed_array_inflates_no_further_than_its_declared_size() -> None:
+    with pytest.raises(ValueError, match=r"expand past the 480 bytes of shape \[10, 6\]"):
+        unpack(_bomb([10, 6], 2**24))  # 16 MiB of zeros in 16 kB of zlib
+    with pytest.raises(
+        ValueError, match=f"declares {8 * 10**9 * 6} bytes, over {MAX_PACKED_BYTES}"
+    ):
+        unpack(_bomb([10**9, 6], 2**20))
+    short = pack(np.ones((10, 6)), "<f8")
+    with pytest.raises(ValueError, match=r"hold 240 of the 480 bytes of shape \[10, 6\]"):
+        unpack({**short, "zlib_b64": pack(np.ones((5, 6)), "<f8")["zlib_b64"]})
+    for shape in ([-1], [2.5, 2], [True], "60", None):
+        with pytest.raises(ValueError, match="is not a list of sizes"):
+            unpack({**short, "shape": shape})
+    record = _logged("pkm", {"n_joints": 3, "start_within_rad": 1.0}, seed=2)
+    doctored = {**record, "steps": {**record["steps"], "features_px": _bomb([3, 8], 2**24)}}
+    with pytest.raises(ValueError, match="not a step log: not a packed array: its data expand"):
+        replay_record(doctored)
