@@ -6,12 +6,15 @@ weights as ``policy.safetensors`` and, when observations were normalised,
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch
 from gymnasium import spaces
 from safetensors.torch import load_file, save
 from stable_baselines3 import PPO, SAC, TD3
@@ -20,11 +23,20 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecNormalize
 
 from pkm_gym.atomic_files import write_bytes_atomic, write_text_atomic
+from pkm_gym.nesting import loads_json
 
 DESCRIPTION_FILE = "policy.json"
 WEIGHTS_FILE = "policy.safetensors"
 NORMALIZER_FILE = "vecnormalize.json"
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "ppo": PPO, "td3": TD3}
+#: The largest networks a policy.json may describe, checked before any is built: units
+#: of one layer, layers of one network, critics (SAC, TD3) and parameters in all (every
+#: network, target networks included; 10,000,000 float32 are 40 MB). The shipped models
+#: hold at most 256 units a layer, 2 layers and 90,000 parameters.
+MAX_LAYER_WIDTH = 4096
+MAX_LAYERS = 16
+MAX_CRITICS = 10
+MAX_PARAMETERS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -98,13 +110,61 @@ def save_policy(model: BaseAlgorithm, normalizer: VecNormalize | None, folder: P
 
 def _read_json(path: Path) -> Any:
     try:
-        return json.loads(path.read_text())
+        return loads_json(path.read_text(), str(path))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
         raise ValueError(f"cannot read {path}: {error}") from error
 
 
 def _constant_rate(_progress: float) -> float:
     return 0.0  # the optimiser that SB3 policies build is never stepped here
+
+
+@contextmanager
+def _cannot_load(folder: Path) -> Iterator[None]:
+    """Any error of the block (bad kwargs, a missing or bad file, misfitting weights) as
+    one ValueError naming ``folder``."""
+    try:
+        yield
+    except Exception as error:
+        raise ValueError(f"cannot load the policy in {folder}: {error}") from error
+
+
+def _check_sizes(kwargs: dict[str, Any], path: Path) -> None:
+    """ValueError naming the limit that ``kwargs``' ``net_arch`` (a list of widths, or a
+    dict of them per network) or ``n_critics`` exceeds; read before anything is built."""
+    arch = kwargs.get("net_arch", [])
+    for net in arch.values() if isinstance(arch, dict) else [arch]:
+        if not isinstance(net, list):
+            continue
+        if len(net) > MAX_LAYERS:
+            raise ValueError(
+                f"{path}: net_arch has a network of {len(net)} layers, over MAX_LAYERS "
+                f"({MAX_LAYERS})"
+            )
+        for width in net:
+            if isinstance(width, int) and width > MAX_LAYER_WIDTH:
+                raise ValueError(
+                    f"{path}: net_arch has a layer of {width} units, over MAX_LAYER_WIDTH "
+                    f"({MAX_LAYER_WIDTH})"
+                )
+    critics = kwargs.get("n_critics", 2)
+    if isinstance(critics, int) and critics > MAX_CRITICS:
+        raise ValueError(f"{path}: n_critics={critics} is over MAX_CRITICS ({MAX_CRITICS})")
+
+
+def _parameter_count(policy_class: type[BasePolicy], env: gym.Env, kwargs: dict[str, Any]) -> int:
+    """The numbers in the state dict that ``policy_class(**kwargs)`` builds for ``env``
+    (every network, target networks included), counted on torch's meta device, which
+    allocates no memory for them."""
+
+    class OnMeta(policy_class):  # SB3 moves each sub-network to the policy's device
+        @property
+        def device(self) -> torch.device:
+            return torch.device("meta")
+
+    with torch.device("meta"):
+        policy = OnMeta(env.observation_space, env.action_space, _constant_rate, **kwargs)
+    return sum(tensor.numel() for tensor in policy.state_dict().values())
 
 
 def load_policy(folder: Path, env: gym.Env) -> BasePolicy:
@@ -121,11 +181,20 @@ def load_policy(folder: Path, env: gym.Env) -> BasePolicy:
     if alias not in aliases:
         raise ValueError(f"{path}: policy {alias!r} is not one of {sorted(aliases)}")
     kwargs = description.get("policy_kwargs", {})
-    try:
-        policy = aliases[alias](env.observation_space, env.action_space, _constant_rate, **kwargs)
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"{path}: policy_kwargs must be a JSON object")
+    _check_sizes(kwargs, path)
+    policy_class = aliases[alias]
+    with _cannot_load(folder):
+        count = _parameter_count(policy_class, env, kwargs)
+    if count > MAX_PARAMETERS:
+        raise ValueError(
+            f"{path}: the policy would hold {count} parameters, over MAX_PARAMETERS "
+            f"({MAX_PARAMETERS})"
+        )
+    with _cannot_load(folder):
+        policy = policy_class(env.observation_space, env.action_space, _constant_rate, **kwargs)
         policy.load_state_dict(load_file(folder / WEIGHTS_FILE, device="cpu"), strict=True)
-    except Exception as error:  # bad kwargs, a missing or bad file, or misfitting weights
-        raise ValueError(f"cannot load the policy in {folder}: {error}") from error
     policy.set_training_mode(False)
     return policy
 

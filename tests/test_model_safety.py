@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import json
 import pickle
+import re
 import shutil
 import zipfile
 from pathlib import Path
@@ -208,3 +209,44 @@ def test_commands_refuse_a_doctored_model_unless_trusted(tmp_path, marker, capsy
     with pytest.raises(SystemExit):  # trusted: unpickled (it then is no model)
         main([*argv, "--trust-model"])
     assert marker.read_text() == "ran"
+
+
+def _copy_with(tmp_path: Path, name: str, **kwargs) -> Path:
+    """A copy of the shipped model ``name`` whose policy.json has ``kwargs`` as policy_kwargs."""
+    folder = tmp_path / name
+    shutil.copytree(MODELS_DIR / name, folder)
+    description = json.loads((folder / "policy.json").read_text())
+    (folder / "policy.json").write_text(json.dumps({**description, "policy_kwargs": kwargs}))
+    return folder
+
+
+@pytest.mark.parametrize(
+    ("name", "kwargs", "message"),
+    [
+        (SAC_3J, {"net_arch": [40000, 40000]}, "a layer of 40000 units, over MAX_LAYER_WIDTH"),
+        (
+            "puma560_eye_to_hand_3j_ppo",
+            {"net_arch": {"pi": [64], "vf": [64, 40000]}},
+            "a layer of 40000 units, over MAX_LAYER_WIDTH (4096)",
+        ),
+        (SAC_3J, {"net_arch": [8] * 17}, "a network of 17 layers, over MAX_LAYERS (16)"),
+        (SAC_3J, {"net_arch": [64, 64], "n_critics": 1000}, "over MAX_CRITICS (10)"),
+        (SAC_3J, {"net_arch": [4096] * 16}, "1259343882 parameters, over MAX_PARAMETERS"),
+    ],
+)
+def test_a_policy_too_large_is_refused_before_it_is_built(tmp_path, name, kwargs, message):
+    folder = _copy_with(tmp_path, name, **kwargs)
+    with pytest.raises(ValueError, match=re.escape(message)) as error:
+        controllers.make(f"sb3:{folder}", env_of(name))
+    assert str(error.value).startswith(f"{folder / 'policy.json'}: ")
+
+
+@pytest.mark.parametrize("file", ["policy.json", "vecnormalize.json"])
+def test_a_deeply_nested_model_file_is_one_error(tmp_path, file) -> None:
+    folder = tmp_path / SAC_3J
+    shutil.copytree(MODELS_DIR / SAC_3J, folder)
+    record = json.loads((folder / file).read_text())
+    for deep in ("[" * 100_000 + "]" * 100_000, '{"a": ' * 65 + "1" + "}" * 65):
+        (folder / file).write_text(json.dumps(record)[:-1] + f', "deep": {deep}}}')
+        with pytest.raises(ValueError, match=f"^{re.escape(str(folder / file))} is nested deeper"):
+            controllers.make(f"sb3:{folder}", env_of(SAC_3J))
