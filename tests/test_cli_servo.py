@@ -86,3 +86,21 @@ def test_the_hardware_docs_try_runs_from_a_goal_image_and_a_start_frame(tmp_path
     assert [p.name for p in (out / "frames").iterdir()] == ["step_0000.png"]
     (record,) = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     assert record["failure"] == "source_ended" and record["iterations"] == 1
+
+
+def test_servo_refuses_a_frame_over_the_pixel_limit_in_one_line(camera_folder, tmp_path, capsys):
+    from pkm_gym.hardware.sources import write_image
+
+    big = np.zeros((6100, 6000, 3), np.uint8)  # 36.6 megapixels, 110 MB
+    (tmp_path / "frames").mkdir()
+    write_image(tmp_path / "frames" / "big.png", big)
+    del big
+    goal, big_file = camera_folder.parent / "goal.png", tmp_path / "frames" / "big.png"
+    for camera, goal_image in ((camera_folder, big_file), (tmp_path / "frames", goal)):
+        argv = ["servo", "--camera", str(camera), "--goal", str(goal_image), "--joints", "3"]
+        with pytest.raises(SystemExit) as exit_info:
+            main([*argv, "--out", str(tmp_path / "run"), "--force"])
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
+        assert err.startswith("pkm-gym servo: error: ")
+        assert "a 6000x6100 frame is over MAX_FRAME_PIXELS" in err

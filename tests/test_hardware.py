@@ -4,6 +4,11 @@ tasks, frames from an image folder, and hardware records that replay and report.
 
 from __future__ import annotations
 
+import re
+import struct
+import zlib
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -15,7 +20,15 @@ import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import controllers
 from pkm_gym.hardware import DryRunArm, FeatureSource, JointArm, LimitedArm, servo, servo_spec
 from pkm_gym.hardware.simulated import SimulatedScene, write_task_frames
-from pkm_gym.hardware.sources import MarkerFeatures, detect_goal, folder_frames, read_image
+from pkm_gym.hardware.sources import (
+    MAX_FRAME_PIXELS,
+    MarkerFeatures,
+    detect_goal,
+    folder_frames,
+    open_frames,
+    read_image,
+    write_image,
+)
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 IMAGE_TASKS = {"n_joints": 3, "start_within_rad": 1.0, "features": "image"}
@@ -130,3 +143,60 @@ def test_camera_frame_is_the_observed_image_and_its_goal_frame_the_goal(tmp_path
     np.testing.assert_array_equal(detect_goal(read_image(goal), 4), goal_px)
     np.testing.assert_allclose(goal_px, base.goal_px, atol=1e-9)  # the env's own goal
     env.close()
+
+
+def _png_header(path: Path, width: int, height: int) -> Path:
+    """A PNG file that declares ``width`` x ``height`` RGB pixels and holds almost none: what
+    a reader that decodes before it checks the size would expand."""
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        crc = zlib.crc32(kind + data)
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    idat = chunk(b"IDAT", zlib.compress(bytes(100)))
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + idat + chunk(b"IEND", b""))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("width", "height", "message"),
+    [
+        (7000, 7000, "a 7000x7000 frame is over MAX_FRAME_PIXELS (36000000 pixels)"),
+        (16000, 16000, "the image is over MAX_FRAME_PIXELS (36000000 pixels)"),
+        (40000, 30000, "the image is over MAX_FRAME_PIXELS (36000000 pixels)"),
+    ],
+)
+def test_an_image_over_the_pixel_limit_is_refused_from_its_header(
+    tmp_path, width, height, message
+) -> None:
+    assert width * height > MAX_FRAME_PIXELS
+    path = _png_header(tmp_path / "big.png", width, height)
+    with pytest.raises(ValueError, match=re.escape(f"{path}: {message}")):
+        read_image(path)
+    with pytest.raises(ValueError, match=re.escape(message)):
+        next(open_frames(str(tmp_path)))
+    (tmp_path / "not_an_image.png").write_bytes(b"not a PNG")
+    with pytest.raises(ValueError, match="cannot read an image from .*not_an_image.png"):
+        read_image(tmp_path / "not_an_image.png")
+
+
+def test_frames_of_another_size_than_the_goal_are_refused(tmp_path) -> None:
+    import cv2
+
+    small = np.zeros((240, 320, 3), np.uint8)
+    (tmp_path / "frames").mkdir()
+    write_image(tmp_path / "frames" / "a.png", small)
+    frames = open_frames(str(tmp_path / "frames"), goal=(640, 480))
+    message = "a 320x240 frame, but the goal image is 640x480"
+    with pytest.raises(ValueError, match=re.escape(f"{tmp_path / 'frames' / 'a.png'}: {message}")):
+        next(frames)
+    np.testing.assert_array_equal(next(open_frames(str(tmp_path / "frames"), (320, 240))), small)
+    video = tmp_path / "small.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 10, (320, 240))
+    for _ in range(3):
+        writer.write(small)
+    writer.release()
+    with pytest.raises(ValueError, match=re.escape(f"'{video}': {message}")):
+        next(open_frames(str(video), goal=(640, 480)))
+    assert len(list(open_frames(str(video), goal=(320, 240)))) == 3
