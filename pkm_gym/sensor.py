@@ -208,12 +208,16 @@ class Sensor:
             & np.all(pixels <= self.image_corner - margin, axis=-1)
         )
 
-    def in_view(self, data: mujoco.MjData, margin_px: float, min_depth: float) -> bool:
-        """Every tracked point at least ``margin_px`` inside the image and ``min_depth`` m
-        in front of the camera at ``data``'s poses (``PinholeCamera.project``)."""
+    def in_view(
+        self, data: mujoco.MjData, margin_px: float, min_depth: float, max_depth: float = np.inf
+    ) -> bool:
+        """Every tracked point at least ``margin_px`` inside the image and ``min_depth``
+        to ``max_depth`` m in front of the camera at ``data``'s poses
+        (``PinholeCamera.project``)."""
         camera = PinholeCamera.from_mujoco(self.model, data, self.camera_name, *self.image_size)
         pixels, depths = camera.project(data.site_xpos[self.site_ids])
-        return bool(np.all(camera.in_image(pixels, depths, margin_px) & (depths >= min_depth)))
+        deep = (depths >= min_depth) & (depths <= max_depth)
+        return bool(np.all(camera.in_image(pixels, depths, margin_px) & deep))
 
     def discs_apart(self, data: mujoco.MjData) -> bool:
         """No two tracked points' discs overlap in the image at ``data``'s poses: each a

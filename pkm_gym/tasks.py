@@ -17,7 +17,9 @@ import mujoco
 import numpy as np
 
 from pkm_gym.kinematics import Robot
+from pkm_gym.mjcf_builder import fixed_camera_eye
 from pkm_gym.registry import EYE_IN_HAND, View
+from pkm_gym.robots import get_style
 from pkm_gym.sensor import Sensor
 
 # Task sampling: draws for a start near a sampled goal before that goal is replaced, and
@@ -27,6 +29,10 @@ GOAL_DRAWS = 10
 GOAL_TRIES = 20_000
 # The report's 2-DOF arm, Table 2.1: J3 = pi/2, J4..J6 = 0 (rad).
 TABLE_2_1_HELD = (0.0, 0.0, np.pi / 2, 0.0, 0.0, 0.0)
+# The pose-observable family: every tracked point at most this multiple of the nearer
+# fixed camera's distance to its target in front of it, so that the hand works where
+# the image fixes its depth (docs/environments.md).
+POSE_DEPTH_FACTOR = 1.2
 
 
 @dataclass(frozen=True)
@@ -34,7 +40,8 @@ class TaskSpec:
     """One task family. Joint values in rad (all of the arm's joints); ``q_low`` and
     ``q_high`` bound the draws of the controlled joints ``active``; the others stay at
     ``held_q``. A configuration is viewable when every tracked point lies ``margin_px``
-    inside the image and ``min_depth`` m in front of the camera, the camera at least
+    inside the image and ``min_depth`` to ``max_depth`` m in front of the camera (every
+    depth, but in the pose-observable family), the camera at least
     ``min_camera_height`` m above the floor (no grazing views of the board), and, with
     ``line_of_sight``, no geom hides a point."""
 
@@ -48,6 +55,7 @@ class TaskSpec:
     min_camera_height: float
     line_of_sight: bool
     min_depth: float = 0.15
+    max_depth: float = np.inf
     #: Image features: no tracked point's disc may overlap another's in the image (a
     #: nearer marker would hide part of a farther one from the detector).
     disjoint_discs: bool = False
@@ -77,9 +85,11 @@ def task_spec(
     landmarks: str,
     margin_px: float,
     features: str = "model",
+    pose_observable: bool = False,
 ) -> TaskSpec:
     """The named task family for these env options; ValueError for a combination that
-    could never produce a task, saying what would work."""
+    could never produce a task, saying what would work. ``pose_observable``: the tracked
+    points within ``pose_max_depth`` m of the camera (the variant model's nearer one)."""
     n = robot.n_joints
     low, high = tuple(robot.q_min), tuple(robot.q_max)
     base = TaskSpec(
@@ -92,6 +102,7 @@ def task_spec(
         margin_px=margin_px,
         min_camera_height=0.2 if view == EYE_IN_HAND else -np.inf,
         line_of_sight=True,
+        max_depth=pose_max_depth(robot) if pose_observable else np.inf,
         disjoint_discs=features == "image",
     )
     if landmarks == "far":
@@ -139,6 +150,14 @@ def task_spec(
             held_q=tuple(held),
         )
     return base
+
+
+def pose_max_depth(robot: Robot) -> float:
+    """The pose-observable family's largest depth of a tracked point, m:
+    ``POSE_DEPTH_FACTOR`` times the variant's fixed camera's distance to its target."""
+    style = get_style(robot.name)
+    distance = np.linalg.norm(fixed_camera_eye(style, True) - np.array(style.fixed_camera_target))
+    return POSE_DEPTH_FACTOR * float(distance)
 
 
 def pose(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> None:
@@ -198,9 +217,11 @@ def sample_viewed_configuration(
     min_depth: float = 0.15,
     clearance: float = 0.02,
     disjoint_discs: bool = False,
+    max_depth: float = np.inf,
 ) -> np.ndarray:
     """A joint configuration (rad), uniform within ``bounds`` (equal bounds hold a
-    joint), at which ``sensor.in_view`` holds, the camera is at least
+    joint), at which ``sensor.in_view`` holds (depths ``min_depth`` to ``max_depth``
+    m), the camera is at least
     ``min_camera_height`` m above the floor and, with ``line_of_sight``, no geom outside
     the sensor's hidden groups lies nearer than ``clearance`` m short of a point (and,
     with ``disjoint_discs``, ``Sensor.discs_apart`` holds and rays to four rim points of
@@ -215,7 +236,7 @@ def sample_viewed_configuration(
         origin = data.cam_xpos[sensor.cam_id]
         if origin[2] < min_camera_height:
             continue
-        if not sensor.in_view(data, margin_px, min_depth):
+        if not sensor.in_view(data, margin_px, min_depth, max_depth):
             continue
         if disjoint_discs and not sensor.discs_apart(data):
             continue
@@ -291,6 +312,7 @@ def _draw(spec, sensor, data, rng, bounds, max_tries) -> np.ndarray:
         max_tries,
         spec.min_depth,
         disjoint_discs=spec.disjoint_discs,
+        max_depth=spec.max_depth,
     )
 
 
@@ -375,7 +397,8 @@ def sample_viewable_batch(
         candidates = rng.uniform(low[pending], high[pending])
         pixels, depths, heights = sensor.view_q(candidates)
         ok = np.all(sensor.in_image(pixels, depths, spec.margin_px), axis=1)
-        ok &= np.all(depths >= spec.min_depth, axis=1) & (heights >= spec.min_camera_height)
+        ok &= np.all((depths >= spec.min_depth) & (depths <= spec.max_depth), axis=1)
+        ok &= heights >= spec.min_camera_height
         if spec.line_of_sight:
             for index in np.flatnonzero(ok):
                 pose(sensor.model, data, candidates[index])

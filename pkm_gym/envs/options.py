@@ -69,6 +69,10 @@ class EnvOptions:
     camera_jitter_m: Annotated[float, Field(ge=0, le=0.1)] = 0.0
     camera_jitter_rad: Annotated[float, Field(ge=0, le=0.35)] = 0.0
     random_camera: bool = False  # fixed camera drawn at each reset (envs.random_camera)
+    # The pose-observable family: the variant model (a wider marker frame, the fixed
+    # camera nearer) and tasks near the camera, where 1 px fixes the hand's pose
+    # (mjcf_builder.POSE_MARKERS_IN_HAND, tasks.POSE_DEPTH_FACTOR; docs/environments.md).
+    pose_observable: bool = False
     camera_error_m: Annotated[float, Field(ge=0, le=0.5)] = 0.0  # true camera off nominal
     camera_error_deg: Annotated[float, Field(ge=0, le=45)] = 0.0  # true camera turned
     focal_error_pct: Annotated[float, Field(ge=0, le=50)] = 0.0  # true focal length off, %
@@ -120,10 +124,30 @@ class EnvOptions:
             )
         if self.random_camera and self.camera != "eye_to_hand":
             raise ValueError("random_camera=True draws the fixed camera: use camera='eye_to_hand'")
+        if self.pose_observable:
+            self._check_pose_observable()
         if self.points == 1 and self.camera == "eye_to_hand" and self.features == "image":
             raise ValueError(
                 "n_markers=1: the single point (origin of frame 6) has no visible marker; "
                 'use features="model", or n_markers=3 or 4'
+            )
+
+    def _check_pose_observable(self) -> None:
+        """ValueError for what ``pose_observable=True`` cannot be combined with."""
+        if self.camera != "eye_to_hand":
+            raise ValueError(
+                "pose_observable=True is a marker frame seen by the fixed camera: use "
+                "camera='eye_to_hand'"
+            )
+        if self.random_camera:
+            raise ValueError(
+                "pose_observable=True places the fixed camera near the arm and "
+                "random_camera=True draws it elsewhere: use one of them"
+            )
+        if self.points != 4:
+            raise ValueError(
+                f"pose_observable=True tracks the frame's four markers; n_markers="
+                f"{self.n_markers} is not valid with it: leave it out or use 4"
             )
 
     @property

@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 from gymnasium.envs.registration import EnvSpec
 
-from pkm_gym.assets import load_model
+from pkm_gym.assets import load_model, mjcf_dir
 from pkm_gym.envs.occlusion import LostCounter, detect_tracked, partial_features
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.pose_error import pose_error
@@ -32,8 +32,9 @@ from pkm_gym.envs.scene_render import SceneRenderer
 from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
 from pkm_gym.envs.task_camera import TaskCamera
 from pkm_gym.measurement import ServoSpec, commanded_angles
+from pkm_gym.mjcf_builder import compile_model, model_file_name
 from pkm_gym.registry import EYE_TO_HAND, get_view
-from pkm_gym.robots import get_robot
+from pkm_gym.robots import get_robot, get_style
 from pkm_gym.sensor import Sensor, tracked_points
 from pkm_gym.tasks import draw_task, task_spec
 
@@ -80,8 +81,9 @@ class PKMEnv(gym.Env):
             opts.landmarks,
             opts.margin_px,
             opts.features,
+            opts.pose_observable,
         )
-        self.model = load_model(self.robot.name)
+        self.model = _load_model(self.robot.name, opts.pose_observable)
         if width > self.model.vis.global_.offwidth or height > self.model.vis.global_.offheight:
             raise ValueError(f"image_size={opts.image_size!r} exceeds the offscreen buffer")
         self.data, self._goal_data = mujoco.MjData(self.model), mujoco.MjData(self.model)
@@ -394,6 +396,17 @@ class PKMEnv(gym.Env):
 
     def close(self) -> None:
         self.frames.close()
+
+
+def _load_model(robot_name: str, pose_observable: bool) -> mujoco.MjModel:
+    """The robot's model (``assets.load_model``) or its pose-observable variant: the
+    committed ``<robot>_pose.xml`` where there is one, else built in memory."""
+    if not pose_observable:
+        return load_model(robot_name)
+    path = mjcf_dir() / model_file_name(robot_name, pose_observable=True)
+    if path.is_file():
+        return mujoco.MjModel.from_xml_path(str(path))
+    return compile_model(get_robot(robot_name), get_style(robot_name), pose_observable=True)
 
 
 def _as_json(value: Any) -> Any:

@@ -84,6 +84,7 @@ UNBATCHED = {
     "camera_jitter_m": 0.0,
     "camera_jitter_rad": 0.0,
     "random_camera": False,
+    "pose_observable": False,
     "camera_error_m": 0.0,
     "camera_error_deg": 0.0,
     "focal_error_pct": 0.0,
