@@ -40,7 +40,7 @@ def _policies(*names: str) -> tuple[str, ...]:
 
 
 def test_shipped_suites_are_the_benchmarks_suites() -> None:
-    assert set(shipped_suites()) == {"smoke", "default", "vision", "heldout"}
+    assert set(shipped_suites()) == {"smoke", "default", "vision", "heldout", "pose"}
     (smoke,) = get_suite("smoke")
     assert (smoke.env_id, smoke.env_kwargs, smoke.seeds) == (
         PUMA,
@@ -136,7 +136,9 @@ def test_bad_suite_files_name_the_problem(text: str, message: str) -> None:
 
 
 def test_unknown_suite_names_the_valid_ones(tmp_path) -> None:
-    with pytest.raises(ValueError, match="valid: default, heldout, smoke, vision or a FILE.toml"):
+    with pytest.raises(
+        ValueError, match="valid: default, heldout, pose, smoke, vision or a FILE.toml"
+    ):
         get_suite("nightly")
     path = tmp_path / "nightly.toml"
     path.write_text(SUITE)

@@ -178,3 +178,17 @@ def test_a_default_env_loads_the_standard_model() -> None:
     np.testing.assert_array_equal(env.model.site_pos, standard.site_pos)
     np.testing.assert_array_equal(env.model.cam_pos, standard.cam_pos)
     env.close()
+
+
+def test_the_pose_suite_runs_the_family_beside_the_default_suites_names() -> None:
+    from pkm_gym.benchmarks.suites import get_suite
+
+    pose = get_suite("pose")
+    assert all(suite.env_kwargs["pose_observable"] is True for suite in pose)
+    assert {(s.env_id, s.env_kwargs["n_joints"]) for s in pose} == {
+        (f"pkm_gym/{arm}EyeToHand-v0", n) for arm in ("Puma560", "Js10") for n in (3, 6)
+    }
+    default = {suite.name for suite in get_suite("default")}
+    assert not default & {suite.name for suite in pose}
+    for suite in pose:
+        suite.make_env().close()  # every entry's options are valid
