@@ -9,7 +9,7 @@ from typing import Any
 
 from pkm_gym.benchmarks.report import plot_episode_error, plot_tangents
 from pkm_gym.benchmarks.suites import LOCAL_TASKS, Suite
-from pkm_gym.benchmarks.video_episode import record_video
+from pkm_gym.benchmarks.video_episode import pose_text, record_video
 
 from pkm_gym.atomic_files import write_text_atomic
 
@@ -35,14 +35,17 @@ def run_demo(
 
 
 def describe(record: dict[str, Any], out_dir: Path) -> str:
-    """A few lines for the terminal."""
+    """A few lines for the terminal: the outcome, its final RMS image error (px) and the
+    hand's final pose error behind it (mm, deg), events, Jacobian tracking, files."""
     explored = record["phases"].count("explore")
     cosines = [c for c in record["jacobian_cosines"] or [] if c is not None]
+    position, orientation = record["final_position_error_mm"], record["final_orientation_error_deg"]
+    pose = "" if position is None else f", pose error {pose_text(position, orientation)}"
     lines = [
         f"{record['suite']}, controller {record['controller']}, seed {record['seed']}",
         f"  {'solved' if record['success'] else 'failed: ' + str(record['failure'])} in "
         f"{record['iterations']} iterations ({explored} exploring), "
-        f"final error {record['final_px']:.2f} px (start {record['errors_px'][0]:.1f} px)",
+        f"final error {record['final_px']:.2f} px{pose} (start {record['errors_px'][0]:.1f} px)",
         f"  events: {', '.join(f'{e} at {i}' for i, e in record['events']) or 'none'}",
     ]
     if cosines:

@@ -1,6 +1,7 @@
 """Episode videos: the task camera (goal ghost, current and goal features drawn) beside
 the scene camera (cropped to the arm), each panel titled, with one status line below
-them: controller, iteration, phase and RMS image error."""
+them: controller, iteration, phase, RMS image error and, where the env gives privileged
+info, the pose error behind it."""
 
 from __future__ import annotations
 
@@ -103,15 +104,32 @@ class EpisodeFrames:
         return np.vstack([panels, strip(panels.shape[1], [status, LEGEND])])
 
 
-def status_line(controller: str, iteration: int, phase: str, rms_px: float) -> str:
-    """What the status strip says at one frame."""
-    return f"{controller}   iteration {iteration}   phase {phase}   RMS image error {rms_px:.2f} px"
+def pose_text(position_mm: float, orientation_deg: float) -> str:
+    """A pose error as the status line and the demo write it: ``"98.7 mm, 4.41 deg"``."""
+    return f"{position_mm:.1f} mm, {orientation_deg:.2f} deg"
+
+
+def status_line(
+    controller: str,
+    iteration: int,
+    phase: str,
+    rms_px: float,
+    pose_error: np.ndarray | None = None,
+) -> str:
+    """What the status strip says at one frame; with ``pose_error`` (the env's
+    ``privileged_pose_error``: m, rad) also the hand's pose error from its goal pose
+    (eye-in-hand: the wrist camera's), in mm and deg."""
+    line = f"{controller}   iteration {iteration}   phase {phase}   RMS image error {rms_px:.2f} px"
+    if pose_error is None:
+        return line
+    return f"{line}, pose error {pose_text(1000.0 * pose_error[0], np.degrees(pose_error[1]))}"
 
 
 def _frames(episode: Episode, spec: str) -> Iterator[np.ndarray]:
     frames = EpisodeFrames(episode.env)
     for iteration, info in enumerate(episode.steps()):
-        line = status_line(spec, iteration, episode.controller.phase, info["rms_px"])
+        pose_error = info.get("privileged_pose_error")
+        line = status_line(spec, iteration, episode.controller.phase, info["rms_px"], pose_error)
         yield frames.frame(line)
 
 
