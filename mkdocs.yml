@@ -43,16 +43,27 @@ plugins:
             show_if_no_docstring: false
 nav:
   - Home: index.md
-  - Guides:
+  - Using pkm-gym:
+      - Environments: environments.md
+      - Controllers: controllers.md
+      - Benchmark harness: benchmark.md
       - Reading a bench report: bench-report.md
       - Statistics of a bench report: statistics.md
-      - Adding a robot: adding-a-robot.md
+      - Training and loading models: training.md
       - A real arm and camera: hardware.md
-      - Learned policies: learned.md
-      - Design checks: design-checks.md
+      - Adding a robot: adding-a-robot.md
+      - Layout: layout.md
+  - Results:
+      - Learning vs PKM: learned.md
+      - "Vision: occlusion, noise, calibration": vision.md
       - The report's figures: figures/figures.md
-      - Vision benchmark: benchmark/vision/README.md
+      - Throughput: throughput.md
+      - Accuracy: accuracy.md
+      - Design checks: design-checks.md
       - Default benchmark summary: benchmark/summary.md
+      - Vision benchmark: benchmark/vision/README.md
+      - Vision benchmark summary: benchmark/vision/summary.md
+      - Vision benchmark tables: benchmark/vision/tables.md
   - API:
       - pkm_gym: api/pkm_gym.md
       - pkm_gym.envs: api/envs.md

@@ -32,6 +32,16 @@ def test_every_nav_page_exists() -> None:
         assert page in GENERATED or (ROOT / "docs" / page).is_file(), page
 
 
+def test_every_docs_page_is_in_the_nav() -> None:
+    """No page of docs/ (but the hooks) is left out of the site's navigation."""
+    pages = set(_nav_pages((ROOT / "mkdocs.yml").read_text()))
+    docs = ROOT / "docs"
+    found = {
+        str(path.relative_to(docs)) for path in docs.rglob("*.md") if "hooks" not in path.parts
+    }
+    assert found - pages == set()
+
+
 def test_api_pages_name_modules_that_import() -> None:
     named = []
     for page in (ROOT / "docs" / "api").glob("*.md"):
