@@ -1,6 +1,7 @@
 """Episode records on disk: ``episodes.jsonl``, one JSON record a line, appended as each
 episode finishes and flushed at once, so a run that is killed keeps every episode it
-finished. A record's key is (suite name, controller spec, seed)."""
+finished. A record's key is (suite name, controller spec, seed); read back, every record
+is checked against one schema (``EpisodeRecord``) and each key counted once."""
 
 from __future__ import annotations
 
@@ -11,9 +12,12 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from pkm_gym.atomic_files import write_text_atomic
+from pkm_gym.nesting import loads_json
 
 EPISODES = "episodes.jsonl"
 #: Fields that measure the machine, not the episode: they differ between runs.
@@ -32,26 +36,82 @@ def record_key(record: dict[str, Any]) -> Key:
     return record["suite"], record["controller"], record["seed"]
 
 
+class EpisodeRecord(BaseModel):
+    """The fields of an episode record that the report, resume and replay read, with
+    their types and units; a record's other fields are kept as they are. The key is
+    (suite, controller, seed)."""
+
+    model_config = ConfigDict(strict=True, extra="ignore", frozen=True)
+
+    env: str | None  # None: a camera's record (``pkm-gym servo --camera``)
+    env_kwargs: dict[str, Any]
+    suite: Annotated[str, Field(min_length=1)]
+    controller: Annotated[str, Field(min_length=1)]
+    seed: Annotated[int, Field(ge=0)]
+    success: bool
+    iterations: Annotated[int, Field(ge=0)]  # env steps
+    final_px: float | None  # RMS pixel error at the end; None: the worker crashed
+    failure: str | None
+    errors_px: list[float]  # RMS pixel error after each step
+    jacobian_cosines: list[float | None] | None
+    joint_path_rad: float | None = None
+    phases: list[str] = []
+    events: list[list[Any]] = []
+    steps: dict[str, Any] | None = None  # the step log (``step_log``)
+
+
+def check_record(record: Any, where: str) -> dict[str, Any]:
+    """``record`` once it is a JSON object with ``EpisodeRecord``'s fields; ValueError
+    in one line, ``where`` first, naming the first field that is missing or wrong."""
+    if not isinstance(record, dict):
+        raise ValueError(f"{where}: not a JSON record")
+    try:
+        EpisodeRecord.model_validate(record)
+    except ValidationError as error:
+        first = error.errors()[0]
+        name = ".".join(map(str, first["loc"]))
+        if first["type"] == "missing":
+            raise ValueError(f"{where}: the record has no {name!r}") from None
+        shown = repr(first["input"])
+        shown = shown if len(shown) <= 60 else shown[:57] + "..."
+        raise ValueError(f"{where}: {name}={shown}: {first['msg']}") from None
+    return record
+
+
 def read_records(path: Path) -> list[dict[str, Any]]:
-    """The records of an ``episodes.jsonl`` (none if it does not exist). A last line
-    without its newline, a write cut short by a kill, is dropped with one line on
-    stderr saying so; any other line that is not a JSON object is an error."""
+    """The records of an ``episodes.jsonl`` (none if it does not exist), each checked
+    against ``EpisodeRecord``; a line that is not a record is an error naming its
+    number. A record whose key (suite, controller, seed) an earlier line holds is left
+    out, counted once, with one line on stderr saying how many; so is a last line
+    without its newline, a write cut short by a kill."""
     if not path.exists():
         return []
     lines = path.read_bytes().split(b"\n")
     torn = lines.pop()
-    records = []
+    records: dict[Key, dict[str, Any]] = {}
+    repeated: list[tuple[int, Key]] = []
     for number, line in enumerate(lines, 1):
+        where = f"{path}, line {number}"
         try:
-            record = json.loads(line)
-        except ValueError:
-            record = None
-        if not isinstance(record, dict):
-            raise ValueError(f"{path}, line {number}: not a JSON record")
-        records.append(record)
+            record = check_record(loads_json(line, where), where)
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise ValueError(f"{where}: not a JSON record") from None
+        key = record_key(record)
+        if key in records:
+            repeated.append((number, key))
+        else:
+            records[key] = record
+    if repeated:
+        number, (suite, controller, seed) = repeated[0]
+        lines_repeat = "1 line repeats" if len(repeated) == 1 else f"{len(repeated)} lines repeat"
+        print(
+            f"{path}: {lines_repeat} an earlier record's suite, controller and seed (first: "
+            f"line {number}, {suite} / {controller} / seed {seed}); each episode is counted once",
+            file=sys.stderr,
+        )
     if torn:
         print(f"{path}: dropped a torn last line (a write cut short)", file=sys.stderr)
-    return records
+    return list(records.values())
 
 
 def ordered(records: list[dict[str, Any]], keys: list[Key]) -> list[dict[str, Any]]:

@@ -1,9 +1,10 @@
 """A real ``pkm-gym bench`` stopped mid-run (Ctrl-C to its process group, SIGTERM,
-SIGKILL) and resumed, and one whose worker is killed: the records end equal to a clean
-run's, and no process is left behind."""
+SIGKILL) and resumed, one whose worker is killed, and two resumes at once: the records
+end equal to a clean run's, and no process is left behind."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -131,3 +132,26 @@ def test_a_killed_worker_costs_nothing(tmp_path, clean) -> None:
     workers[0].kill()
     assert run.wait(timeout=600) == 0, _log(folder)
     assert _untimed(read_records(folder / EPISODES)) == clean  # its episode ran again
+
+
+@pytest.mark.slow
+def test_two_resumes_at_once_record_each_episode_once(tmp_path, clean) -> None:
+    """After a kill, two resumes started together: the one that takes the folder's lock
+    runs what is missing, the other is refused (or, if it comes after, finds nothing
+    left); no episode is recorded twice."""
+    folder = tmp_path / "run"
+    assert _stop(_new_run(folder), folder, 15, signal.SIGKILL) == -signal.SIGKILL
+    command = [sys.executable, "-m", "pkm_gym.cli", "bench", "--resume", str(folder)]
+    command += ["--workers", "2", "--quiet"]
+    pipes = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, "text": True}
+    both = [subprocess.Popen(command, **pipes) for _ in range(2)]
+    ended = [(*p.communicate(timeout=600), p.returncode) for p in both]
+    took = [e for e in ended if "taking over the lock of pid" in e[1]]
+    assert len(took) == 1 and took[0][2] == 0, ended
+    ((out, err, code),) = [e for e in ended if e is not took[0]]
+    refused = code == 2 and "is being written by another pkm-gym bench (pid" in err
+    assert refused or (code == 0 and "0 episodes in" in out), ended
+    assert _lines(folder) == PLANNED
+    assert _untimed(read_records(folder / EPISODES)) == clean
+    sessions = json.loads((folder / "run.json").read_text())["sessions"]
+    assert sessions[0]["status"] == "killed" and sessions[-1]["status"] == "complete"

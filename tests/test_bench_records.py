@@ -16,7 +16,20 @@ from pkm_gym.benchmarks.records import (
 
 
 def _record(seed: int, suite: str = "s", controller: str = "pkm") -> dict:
-    return {"suite": suite, "controller": controller, "seed": seed, "success": True}
+    """A record with the fields every record holds (``EpisodeRecord``)."""
+    return {
+        "env": "pkm_gym/Puma560EyeToHand-v0",
+        "env_kwargs": {"n_joints": 3},
+        "suite": suite,
+        "controller": controller,
+        "seed": seed,
+        "success": True,
+        "iterations": 4,
+        "final_px": 0.5,
+        "failure": None,
+        "errors_px": [9.0, 3.0, 1.5, 0.5],
+        "jacobian_cosines": None,
+    }
 
 
 def test_each_record_is_readable_once_appended(tmp_path) -> None:
@@ -59,3 +72,51 @@ def test_records_go_in_job_order_with_unknown_ones_last(tmp_path) -> None:
     path = tmp_path / "episodes.jsonl"
     write_records(path, result)
     assert read_records(path) == result
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ('{"a": 1}', "line 2: the record has no 'env'"),
+        ("[1, 2]", "line 2: not a JSON record"),
+        ("", "line 2: not a JSON record"),
+        (b"\xff\xfe{}", "line 2: not a JSON record"),
+        (_record(1) | {"seed": "x"}, "line 2: seed='x': Input should be a valid integer"),
+        (_record(1) | {"seed": -1}, "line 2: seed=-1: Input should be greater than or equal to 0"),
+        (_record(1) | {"seed": True}, "line 2: seed=True: Input should be a valid integer"),
+        (_record(1) | {"success": "yes"}, "line 2: success='yes': Input should be a valid boolean"),
+        (_record(1) | {"suite": ""}, "line 2: suite='': String should have at least 1 character"),
+        (
+            _record(1) | {"iterations": 2.5},
+            "line 2: iterations=2.5: Input should be a valid int",
+        ),
+        (
+            _record(1) | {"errors_px": [1.0, "x"]},
+            "line 2: errors_px.1='x': Input should be",
+        ),
+        (_record(1) | {"env_kwargs": []}, "line 2: env_kwargs=[]: Input should be a valid dict"),
+        ("[" * 100_000 + "]" * 100_000, "line 2 is nested deeper than 64 levels"),
+    ],
+    ids=lambda case: str(case)[:40],
+)
+def test_a_bad_record_is_one_error_naming_its_line_and_what_is_wrong(tmp_path, line, message):
+    path = tmp_path / "episodes.jsonl"
+    text = line if isinstance(line, str | bytes) else json.dumps(line)
+    data = text.encode() if isinstance(text, str) else text
+    path.write_bytes(json.dumps(_record(0)).encode() + b"\n" + data + b"\n")
+    with pytest.raises(ValueError) as error:
+        read_records(path)
+    assert str(error.value).startswith(f"{path}, {message}"), str(error.value)
+    assert "\n" not in str(error.value)
+
+
+def test_a_repeated_record_is_said_once_and_counted_once(tmp_path, capsys) -> None:
+    path = tmp_path / "episodes.jsonl"
+    other = _record(0) | {"success": False}  # the same key, another outcome: the first kept
+    write_records(path, [_record(0), _record(1), other, _record(1), _record(2)])
+    assert read_records(path) == [_record(0), _record(1), _record(2)]
+    err = capsys.readouterr().err
+    assert err == (
+        f"{path}: 2 lines repeat an earlier record's suite, controller and seed (first: line "
+        "3, s / pkm / seed 0); each episode is counted once\n"
+    )
