@@ -19,6 +19,7 @@ from pkm_gym.controllers.policy_files import (  # noqa: E402
     NORMALIZER_FILE,
     WEIGHTS_FILE,
     ObservationNormalizer,
+    file_sha256,
 )
 from pkm_gym.controllers.training import CURVE_COLUMNS, hyperparameters, train  # noqa: E402
 from stable_baselines3.common.policies import ActorCriticPolicy  # noqa: E402
@@ -117,6 +118,14 @@ def test_safe_files_act_as_the_trusted_zip(trained) -> None:
         obs, info = env.reset(seed=seed)
         np.testing.assert_array_equal(safe.act(obs, info), trusted.act(obs, info))
     env.close()
+
+
+def test_the_safe_files_record_the_sha256_of_the_weights_and_statistics(trained) -> None:
+    _, result = trained
+    description = json.loads((result.folder / DESCRIPTION_FILE).read_text())
+    assert description["sha256"] == {
+        name: file_sha256(result.folder / name) for name in (WEIGHTS_FILE, NORMALIZER_FILE)
+    }
 
 
 def test_model_for_another_env_is_refused(trained) -> None:

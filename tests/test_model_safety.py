@@ -243,10 +243,175 @@ def test_a_policy_too_large_is_refused_before_it_is_built(tmp_path, name, kwargs
 
 @pytest.mark.parametrize("file", ["policy.json", "vecnormalize.json"])
 def test_a_deeply_nested_model_file_is_one_error(tmp_path, file) -> None:
+    from pkm_gym.controllers.policy_files import load_normalizer
+
     folder = tmp_path / SAC_3J
     shutil.copytree(MODELS_DIR / SAC_3J, folder)
     record = json.loads((folder / file).read_text())
     for deep in ("[" * 100_000 + "]" * 100_000, '{"a": ' * 65 + "1" + "}" * 65):
         (folder / file).write_text(json.dumps(record)[:-1] + f', "deep": {deep}}}')
         with pytest.raises(ValueError, match=f"^{re.escape(str(folder / file))} is nested deeper"):
-            controllers.make(f"sb3:{folder}", env_of(SAC_3J))
+            if file == "policy.json":
+                controllers.make(f"sb3:{folder}", env_of(SAC_3J))
+            else:  # trusted: read past its hash, which no longer matches
+                load_normalizer(folder, env_of(SAC_3J), trust=True)
+
+
+def test_shipped_models_record_the_sha256_of_their_files() -> None:
+    from pkm_gym.controllers.policy_files import file_sha256
+
+    for name in (*CONVERTED, *TRAINED_SAFE):
+        folder = MODELS_DIR / name
+        recorded = json.loads((folder / "policy.json").read_text())["sha256"]
+        files = {"policy.safetensors", *(["vecnormalize.json"] if name in NORMALISED else [])}
+        assert set(recorded) == files, name
+        assert all(recorded[file] == file_sha256(folder / file) for file in files), name
+
+
+NORMALISED = (SAC_3J, "puma560_eye_to_hand_3j_ppo", "puma560_eye_to_hand_6j_sac")
+NORMALISED += ("puma560_eye_to_hand_3j_sac_log", "puma560_eye_to_hand_3j_ppo_log")
+
+
+def _doctored_weights(tmp_path: Path, change, hashes: bool = True) -> Path:
+    """A copy of the 3-joint SAC model whose weights ``change`` (a function of the
+    tensors) rewrote; ``hashes=False``: policy.json without its sha256, as written before
+    hashes were recorded."""
+    from safetensors.torch import load_file, save_file
+
+    folder = tmp_path / "doctored"
+    shutil.copytree(MODELS_DIR / SAC_3J, folder)
+    weights = load_file(folder / "policy.safetensors")
+    save_file(change(weights), folder / "policy.safetensors")
+    if not hashes:
+        description = json.loads((folder / "policy.json").read_text())
+        del description["sha256"]
+        (folder / "policy.json").write_text(json.dumps(description))
+    return folder
+
+
+SQUARE = "actor.latent_pi.2.weight"  # 64 x 64: transposed, its shape is unchanged
+
+
+def _transposed(weights: dict) -> dict:
+    assert weights[SQUARE].shape == (64, 64)
+    return weights | {SQUARE: weights[SQUARE].T.contiguous()}
+
+
+def _as_int32(weights: dict) -> dict:
+    return weights | {SQUARE: weights[SQUARE].to(dtype=__import__("torch").int32)}
+
+
+def _changed_byte(weights: dict) -> dict:
+    changed = weights[SQUARE].clone()
+    changed[0, 0] += 1e-3
+    return weights | {SQUARE: changed}
+
+
+@pytest.mark.parametrize("change", [_transposed, _as_int32, _changed_byte])
+def test_a_doctored_weight_file_is_refused_unless_trusted(tmp_path, change) -> None:
+    from pkm_gym.controllers.policy_files import load_policy
+
+    folder = _doctored_weights(tmp_path, change)
+    env = env_of(SAC_3J)
+    with pytest.raises(ValueError, match="is not the file .*policy.json records .*--trust-model"):
+        controllers.make(f"sb3:{folder}", env)
+    trusted = load_policy(folder, env, trust=True)  # trust: loaded as it is
+    assert trusted is not None
+
+
+def test_without_hashes_dtypes_names_and_shapes_are_still_checked(tmp_path) -> None:
+    import torch
+    from pkm_gym.controllers.policy_files import load_policy
+
+    env = env_of(SAC_3J)
+    folder = _doctored_weights(tmp_path / "int", _as_int32, hashes=False)
+    with pytest.raises(ValueError, match=f"{SQUARE} has dtype I32, not the F32 the policy builds"):
+        load_policy(folder, env)
+    assert load_policy(folder, env, trust=True) is not None  # trust: cast as torch casts
+    wider = _doctored_weights(tmp_path / "wide", lambda w: w | {SQUARE: torch.zeros(64, 65)}, False)
+    with pytest.raises(
+        ValueError, match=re.escape(f"{SQUARE} has shape [64, 65], not the [64, 64]")
+    ):
+        load_policy(wider, env, trust=True)
+    fewer = _doctored_weights(
+        tmp_path / "less", lambda w: {k: v for k, v in w.items() if k != SQUARE}, False
+    )
+    with pytest.raises(ValueError, match=re.escape(f"missing ['{SQUARE}'], unknown []")):
+        load_policy(fewer, env, trust=True)
+    # A transposed square matrix fits by shape and dtype: only the hash catches it.
+    assert load_policy(_doctored_weights(tmp_path / "t", _transposed, False), env) is not None
+
+
+def _with_statistics(tmp_path: Path, change) -> Path:
+    folder = tmp_path / "normaliser"
+    shutil.copytree(MODELS_DIR / SAC_3J, folder)
+    record = json.loads((folder / "vecnormalize.json").read_text())
+    change(record)
+    (folder / "vecnormalize.json").write_text(json.dumps(record))
+    return folder
+
+
+def _set(path: str, value):
+    """A change of a vecnormalize.json record: ``value`` at the dotted ``path``."""
+
+    def change(record: dict) -> None:
+        *parents, last = path.split(".")
+        for key in parents:
+            record = record[key]
+        record[int(last) if last.isdigit() else last] = value
+
+    return change
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (_set("clip_obs", -1.0), "clip_obs: Input should be greater than 0"),
+        (_set("clip_obs", 0.0), "clip_obs: Input should be greater than 0"),
+        (_set("epsilon", 0.0), "epsilon: Input should be greater than 0"),
+        (_set("obs_rms", {}), "obs_rms: Dictionary should have at least 1 item"),
+        (
+            _set("obs_rms.observation.mean.0", float("nan")),
+            "observation.mean.0: Input should be a finite",
+        ),
+        (
+            _set("obs_rms.observation.var.1", float("inf")),
+            "observation.var.1: Input should be a finite",
+        ),
+        (
+            _set("obs_rms.observation.var.2", -0.5),
+            "observation.var.2: Input should be greater than or equal to 0",
+        ),
+        (
+            _set("obs_rms.observation.mean.0", "0.1"),
+            "observation.mean.0: Input should be a valid number",
+        ),
+        (_set("clip_obs", True), "clip_obs: Input should be a valid number"),
+        (_set("extra", 1), "extra: Extra inputs are not permitted"),
+    ],
+    ids=lambda case: case if isinstance(case, str) else None,
+)
+def test_bad_normaliser_statistics_are_refused_even_when_trusted(tmp_path, change, message) -> None:
+    from pkm_gym.controllers.policy_files import load_normalizer
+
+    folder = _with_statistics(tmp_path, change)
+    with pytest.raises(ValueError, match="is not the file .*policy.json records"):
+        controllers.make(f"sb3:{folder}", env_of(SAC_3J))
+    with pytest.raises(ValueError, match=re.escape(message)) as error:
+        load_normalizer(folder, env_of(SAC_3J), trust=True)
+    assert str(error.value).startswith(f"{folder / 'vecnormalize.json'} does not hold VecNormalize")
+
+
+def test_a_recorded_normaliser_must_be_there_and_one_beside_must_be_recorded(tmp_path) -> None:
+    from pkm_gym.controllers.policy_files import load_normalizer
+
+    folder = tmp_path / "m"
+    shutil.copytree(MODELS_DIR / SAC_3J, folder)
+    (folder / "vecnormalize.json").unlink()
+    with pytest.raises(ValueError, match="policy.json records vecnormalize.json, which is missing"):
+        controllers.make(f"sb3:{folder}", env_of(SAC_3J))
+    other = tmp_path / "o"
+    shutil.copytree(MODELS_DIR / "puma560_eye_to_hand_3j_dagger", other)
+    shutil.copy(MODELS_DIR / SAC_3J / "vecnormalize.json", other)
+    with pytest.raises(ValueError, match="vecnormalize.json is not among the files .* records"):
+        load_normalizer(other, env_of("puma560_eye_to_hand_3j_dagger"))
