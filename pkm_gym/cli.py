@@ -338,18 +338,23 @@ def _trusting(suite: Suite) -> Suite:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    import os
     import signal
 
-    from pkm_gym.benchmarks.harness import BACKENDS
+    from pkm_gym.benchmarks.local_pool import start_fork_server
     from pkm_gym.benchmarks.preferences import load_preferences
     from pkm_gym.benchmarks.run_folder import holds_run
-    from pkm_gym.benchmarks.session import bench
 
     preferences = load_preferences(args.config)
     folder, resume = _bench_folder(args, preferences.out)
     if not resume and holds_run(folder):  # a user's own folder is refused by bench itself
         _claim_output(folder, "--out", args.force, folder=True, run=True)
     backend = args.backend or preferences.backend or "local"
+    if backend == "local" and (args.workers or preferences.workers or os.cpu_count() or 1) > 1:
+        start_fork_server()  # the workers' imports, beside this process's own below
+    from pkm_gym.benchmarks.harness import BACKENDS
+    from pkm_gym.benchmarks.session import bench
+
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
     address = args.address or preferences.address
@@ -478,7 +483,7 @@ def _imitate(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
 def _video(args: argparse.Namespace) -> int:
     from pkm_gym.benchmarks.episode import trusted
     from pkm_gym.benchmarks.suites import ad_hoc_suite
-    from pkm_gym.benchmarks.video_episode import record_video
+    from pkm_gym.benchmarks.video_episode import pose_text, record_video
 
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", str(args.seed))
     spec = trusted(args.controller) if args.trust_model else args.controller
@@ -486,11 +491,13 @@ def _video(args: argparse.Namespace) -> int:
     record = record_video(suite, spec, args.seed, args.out, args.fps)
     outcome = "solved" if record["success"] else f"failed ({record['failure']})"
     video = record["video"]
+    pose = record.get("final_position_error_mm"), record.get("final_orientation_error_deg")
+    pose_part = f", pose error {pose_text(*pose)}" if None not in pose else ""
     print(
         f"{record['suite']}, {args.controller}, seed {args.seed}: {outcome} in "
         f"{_count(record['iterations'], 'iteration')}, final error {record['final_px']:.2f} "
-        f"px; wrote {args.out} ({_count(video['frames'], 'frame')} at {video['fps']:g} fps, "
-        f"{video['seconds']:.1f} s)"
+        f"px{pose_part}; wrote {args.out} ({_count(video['frames'], 'frame')} at "
+        f"{video['fps']:g} fps, {video['seconds']:.1f} s)"
     )
     return 0
 
@@ -645,7 +652,8 @@ def build_parser() -> argparse.ArgumentParser:
         "the [bench] table of pkm-gym.toml in the working directory, or of --config FILE.",
     )
     bench.add_argument(
-        "--suite", help="a shipped suite (smoke, default, vision) or a FILE.toml of suites"
+        "--suite",
+        help="a shipped suite (smoke, default, vision, heldout, pose) or a FILE.toml of suites",
     )
     _add_env_arguments(bench, seeds=True)
     bench.add_argument(

@@ -235,3 +235,13 @@ def test_deeply_nested_env_kwargs_text_is_one_error() -> None:
     for deep in ("[" * 100_000 + "]" * 100_000, '{"a": ' * 65 + "1" + "}" * 65):
         with pytest.raises(ValueError, match=f"^--env-kwargs is nested deeper than {MAX_NESTING}"):
             ad_hoc_suite(PUMA, deep, "0")
+
+
+def test_bench_help_names_every_shipped_suite(capsys) -> None:
+    from pkm_gym.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["bench", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for name in shipped_suites():
+        assert name in text.split("a shipped suite (", 1)[1].split(")", 1)[0], name
