@@ -286,30 +286,41 @@ def _servo(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    """Replay each record and check its outcome fields: status 1 when an action of an
+    episode's own controller differs, an outcome field contradicts its log, or an
+    episode cannot be replayed (unless ``--allow-skip``)."""
+    from pkm_gym.benchmarks.episode import parse_controller
     from pkm_gym.benchmarks.records import EPISODES, read_records
     from pkm_gym.benchmarks.replay import replay_records
 
     path = args.episodes / EPISODES if args.episodes.is_dir() else args.episodes
     if not path.is_file():
         raise ValueError(f"no episodes file at {path}")
-    records = read_records(path)[: args.limit]
-    replayed = differing = 0
-    for result in replay_records(records, args.controller):
+    if args.controller is not None:
+        parse_controller(args.controller)  # a bad spec is a usage error, not a skip
+    records = read_records(path)
+    if not records:
+        raise ValueError(f"{path} holds no records")
+    replayed = differing = contradicted = skipped = 0
+    for result in replay_records(records[: args.limit], args.controller):
         if isinstance(result, str):
             print(result)
+            skipped += 1
             continue
         replayed += 1
         differing += not result.same
+        contradicted += bool(result.outcome)
+        key = f"{result.suite} / seed {result.seed} / {result.controller}"
         first = "" if result.same else f", first differs at step {result.first_difference}"
-        print(
-            f"{result.suite} / seed {result.seed} / {result.controller}: "
-            f"{result.identical}/{result.steps} actions identical{first}"
-        )
+        print(f"{key}: {result.identical}/{result.steps} actions identical{first}")
+        for difference in result.outcome:
+            print(f"{key}: the record's {difference}")
     print(
         f"{_count(replayed, 'episode')} replayed, {replayed - differing} with every action "
-        "identical"
+        f"identical, {replayed - contradicted} with the outcome its log gives; {skipped} skipped"
     )
-    return 1 if differing and args.controller is None else 0
+    failed = (differing and args.controller is None) or contradicted
+    return 1 if failed or (skipped and not args.allow_skip) else 0
 
 
 def _bench_folder(args: argparse.Namespace, default: Path | None) -> tuple[Path, bool]:
@@ -846,7 +857,15 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument(
         "--controller", default=None, help="controller spec (default: each episode's own)"
     )
-    replay.add_argument("--limit", type=int, default=None, help="replay at most this many")
+    replay.add_argument(
+        "--limit", type=_at_least_one, default=None, help="replay at most this many"
+    )
+    replay.add_argument(
+        "--allow-skip",
+        action="store_true",
+        help="exit 0 even if some episodes cannot be replayed (no step log, privileged "
+        "info, an env that cannot be made); they are listed either way",
+    )
     replay.set_defaults(handler=_replay)
     for command in commands.choices.values():
         command.add_argument("--debug", action="store_true", help="show an error's traceback")

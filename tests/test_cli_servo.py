@@ -68,7 +68,9 @@ def test_servo_through_the_simulated_path_and_its_usage_errors(tmp_path, capsys)
     with pytest.raises(SystemExit):
         main(["servo", "--camera", "0", "--env", ENV_ID, "--out", str(out)])
     assert "give --camera" in capsys.readouterr().err
-    assert main(["replay", str(out), "--controller", "ibvs-exact"]) == 0
+    assert main(["replay", str(out), "--controller", "ibvs-exact"]) == 1  # skipped: status 1
+    assert "skipped, ibvs-exact reads privileged info" in capsys.readouterr().out
+    assert main(["replay", str(out), "--controller", "ibvs-exact", "--allow-skip"]) == 0
     assert "skipped, ibvs-exact reads privileged info" in capsys.readouterr().out
 
 

@@ -104,3 +104,79 @@ def test_a_packed_array_inflates_no_further_than_its_declared_size() -> None:
     doctored = {**record, "steps": {**record["steps"], "features_px": _bomb([3, 8], 2**24)}}
     with pytest.raises(ValueError, match="not a step log: not a packed array: its data expand"):
         replay_record(doctored)
+
+
+def test_the_outcome_fields_are_checked_against_the_log() -> None:
+    record = _logged("pkm", {"n_joints": 3, "start_within_rad": 1.0}, seed=4)
+    assert record["success"] and replay_record(record).outcome == ()
+    doctored = [
+        ({"iterations": record["iterations"] + 1}, f"iterations={record['iterations'] + 1}, but"),
+        ({"final_px": 7.0}, "final_px=7.0, but the log ends at"),
+        ({"success": False}, "success=False with failure=None"),
+        ({"failure": "timeout"}, "success=True with failure='timeout'"),
+        ({"success": False, "failure": "timeout"}, "failure='timeout', but the log ends within"),
+        ({"env_kwargs": record["env_kwargs"] | {"success_px": 1e-6}}, "success=True, but the"),
+    ]
+    for change, words in doctored:
+        outcome = replay_record(record | change).outcome
+        assert any(words in line for line in outcome), (change, outcome)
+    camera = record | {"env": None, "env_kwargs": {"success_px": 1e-6}}  # holds no threshold
+    assert replay_record(camera).outcome == ()
+
+
+def _replayed(tmp_path, capsys, records: list[dict], *flags: str) -> tuple[int, str]:
+    from pkm_gym.benchmarks.records import write_records
+
+    from pkm_gym.cli import main
+
+    write_records(tmp_path / "episodes.jsonl", records)
+    status = main(["replay", str(tmp_path), *flags])
+    return status, capsys.readouterr().out
+
+
+def test_replay_lists_what_it_cannot_replay_and_fails_on_any_difference(tmp_path, capsys) -> None:
+    record = _logged("pkm", {"n_joints": 3, "start_within_rad": 1.0}, seed=4)
+    assert _replayed(tmp_path, capsys, [record])[0] == 0
+    others = [
+        record | {"seed": 5, "steps": None},
+        record | {"seed": 6, "env": "pkm_gym/Nope-v0"},
+        record | {"seed": 7, "env_kwargs": {"n_joints": 7}},
+        record | {"seed": 8, "steps": {**record["steps"], "q": {"dtype": "|O", "shape": [1]}}},
+        record | {"seed": 9, "controller": "pkm[gain=abc]"},
+    ]
+    status, out = _replayed(tmp_path, capsys, [record, *others])
+    assert status == 1
+    lines = out.splitlines()
+    assert lines[-1] == (
+        "1 episode replayed, 1 with every action identical, 1 with the outcome its log "
+        "gives; 5 skipped"
+    )
+    for seed, why in [
+        (5, "skipped, no step log"),
+        (6, "skipped, env pkm_gym/Nope-v0 {'n_joints': 3, 'start_within_rad': 1.0}: unknown env"),
+        (7, "skipped, env pkm_gym/Puma560EyeToHand-v0 {'n_joints': 7}: n_joints=7 is not valid"),
+        (8, "skipped, not a step log: not a packed array"),
+        (9, "skipped, pkm: gain='abc' is not valid"),
+    ]:
+        assert any(f"seed {seed} / " in line and why in line for line in lines), (seed, why, out)
+    assert _replayed(tmp_path, capsys, [record, *others], "--allow-skip")[0] == 0
+    contradicted = [record, record | {"seed": 5, "final_px": 7.0}]
+    status, out = _replayed(tmp_path, capsys, contradicted, "--allow-skip")
+    assert status == 1
+    assert "seed 5 / pkm: the record's final_px=7.0, but the log ends at" in out
+    assert "2 episodes replayed, 2 with every action identical, 1 with the outcome" in out
+
+
+def test_replay_refuses_an_empty_file_and_a_bad_limit(tmp_path, capsys) -> None:
+    from pkm_gym.cli import main
+
+    (tmp_path / "episodes.jsonl").write_text("")
+    for argv, words in [
+        (["replay", str(tmp_path)], "holds no records"),
+        (["replay", str(tmp_path), "--limit", "0"], "--limit: must be >= 1"),
+        (["replay", str(tmp_path), "--controller", "pkm[gain=1"], "is not NAME or NAME["),
+    ]:
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2 and words in err.splitlines()[0], err
