@@ -1,7 +1,7 @@
 """The folder of a benchmark run: ``episodes.jsonl``, the run's suites
 (``suites.toml``), ``run.json`` and the report. A non-empty folder is used only when it
 holds a run of this tool: resumed, or replaced on request; everything is written
-inside it."""
+inside it, by one session at a time (``run_lock``)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,8 @@
 """The safe files of a trained stable-baselines3 policy, read without unpickling anything:
-``policy.json`` (algorithm, policy class by name, its keyword arguments), the policy's
-weights as ``policy.safetensors`` and, when observations were normalised,
-``vecnormalize.json`` (VecNormalize's observation statistics)."""
+``policy.json`` (algorithm, policy class by name, its keyword arguments, and the sha256
+of the other two), the policy's weights as ``policy.safetensors`` and, when observations
+were normalised, ``vecnormalize.json`` (VecNormalize's observation statistics). Every
+size is capped and checked before anything is allocated."""
 
 from __future__ import annotations
 
