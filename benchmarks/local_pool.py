@@ -1,8 +1,11 @@
-"""The local backend: episodes on ``spawn``ed worker processes (no GL context or MuJoCo
-state inherited), each sent its jobs one at a time with one queued behind, so records
-arrive as episodes finish. A worker that dies has its episode retried once on a fresh
-worker, then recorded as ``worker_crashed``; workers die with the parent (Linux:
-PR_SET_PDEATHSIG; elsewhere when the parent's end of their pipe closes)."""
+"""The local backend: episodes on worker processes that inherit no GL context or MuJoCo
+state, each sent its jobs one at a time with one queued behind, so records arrive as
+episodes finish. On Linux the workers are forked from a fork server that has imported
+the episode code once (``PRELOAD``; ``start_fork_server`` starts it early, so that its
+imports overlap with the caller's own); elsewhere each is spawned and imports it. A
+worker that dies has its episode retried once on a fresh worker, then recorded as
+``worker_crashed``; workers die with the parent (Linux: PR_SET_PDEATHSIG, the fork
+server exiting with the parent; elsewhere when the parent's end of their pipe closes)."""
 
 from __future__ import annotations
 
@@ -13,28 +16,55 @@ import sys
 import traceback
 from collections import deque
 from collections.abc import Callable, Generator, Iterator
-from multiprocessing import get_context
+from multiprocessing import forkserver, get_context
 from multiprocessing.connection import Connection, wait
+from multiprocessing.context import BaseContext
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from pkm_gym.benchmarks.jobs import Job, JobRunner, crash_record
-from pkm_gym.benchmarks.suites import Suite
+if TYPE_CHECKING:  # the episode code is imported by the workers (PRELOAD), not here
+    from pkm_gym.benchmarks.jobs import Job
+    from pkm_gym.benchmarks.suites import Suite
 
 #: Jobs sent to a worker ahead of the one it runs: no idle gap between episodes.
 QUEUED = 2
 READY = "ready"
+#: What the fork server imports before it forks a worker: the envs and controllers.
+PRELOAD = ["pkm_gym.benchmarks.local_pool", "pkm_gym.benchmarks.jobs"]
+#: A fork server on Linux; spawn elsewhere (on macOS a fork of a process that has
+#: imported numpy is unsafe).
+START_METHOD = "forkserver" if sys.platform.startswith("linux") else "spawn"
 _PR_SET_PDEATHSIG = 1
 
-RunnerFactory = Callable[[list[Suite]], Callable[[Job], dict[str, Any]]]
+RunnerFactory = Callable[[list["Suite"]], Callable[["Job"], dict[str, Any]]]
+
+
+def _context() -> BaseContext:
+    """The workers' multiprocessing context, the fork server's preload set."""
+    context = get_context(START_METHOD)
+    if START_METHOD == "forkserver":
+        context.set_forkserver_preload(PRELOAD)  # no effect once the server runs
+    return context
+
+
+def start_fork_server() -> None:
+    """Start the fork server now (Linux; nothing elsewhere), so that it imports the
+    episode code (``PRELOAD``, a second or more) while the caller does its own start; it
+    serves every pool of this process and exits with it."""
+    _context()
+    if START_METHOD == "forkserver":
+        forkserver.ensure_running()
 
 
 def _die_with(parent: int) -> None:
-    """Have the kernel kill this process when ``parent`` dies (Linux), and exit now if
-    it already has."""
+    """Have the kernel kill this process when its own parent (``parent``, or the fork
+    server, which exits with ``parent``) dies (Linux), and exit now if ``parent`` is
+    gone already."""
     if sys.platform.startswith("linux"):
         ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-    if os.getppid() != parent:
+    try:
+        os.kill(parent, 0)
+    except ProcessLookupError:
         os._exit(1)
 
 
@@ -67,7 +97,7 @@ class _Worker:
     it runs) first."""
 
     def __init__(self, suites: list[Suite], factory: RunnerFactory) -> None:
-        context = get_context("spawn")
+        context = _context()
         self.connection, theirs = context.Pipe()
         self.process = context.Process(
             target=_serve, args=(theirs, suites, os.getpid(), factory), daemon=True
@@ -100,8 +130,12 @@ class LocalPool:
     workers, however the block ends."""
 
     def __init__(
-        self, suites: list[Suite], workers: int, factory: RunnerFactory = JobRunner
+        self, suites: list[Suite], workers: int, factory: RunnerFactory | None = None
     ) -> None:
+        if factory is None:
+            from pkm_gym.benchmarks.jobs import JobRunner
+
+            factory = JobRunner
         self.suites, self.count, self.factory = suites, workers, factory
         self.workers: list[_Worker] = []
 
@@ -162,6 +196,8 @@ class LocalPool:
         running = dead.jobs.popleft() if dead.jobs else None  # None: it died between jobs
         queue.extendleft(reversed(dead.jobs))
         if running in retried:
+            from pkm_gym.benchmarks.jobs import crash_record
+
             name, spec, seed = running
             yield crash_record(next(s for s in self.suites if s.name == name), spec, seed)
         elif running is not None:
