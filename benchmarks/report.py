@@ -6,27 +6,51 @@ precision), pose-vs-threshold and Jacobian-tracking (report Figure 3.4) figures.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import textwrap
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from pkm_gym.benchmarks.seed_groups import family_section  # noqa: E402
-from pkm_gym.benchmarks.statistics import (  # noqa: E402
+import numpy as np
+from pkm_gym.benchmarks.seed_groups import family_section
+from pkm_gym.benchmarks.statistics import (
     RESAMPLES,
     PairedComparison,
     paired_comparisons,
     wilson_interval,
 )
 
-from pkm_gym.atomic_files import atomic_path, write_text_atomic  # noqa: E402
+from pkm_gym.atomic_files import atomic_path, write_text_atomic
+
+if TYPE_CHECKING:
+    import matplotlib.pyplot as plt
+
+
+#: The resolution of the saved figures (dots per inch).
+DPI = 110
+
+
+@functools.cache
+def _pyplot() -> ModuleType:
+    """matplotlib's pyplot, on the Agg backend: imported by the first plot, not with this
+    module, so that a bench run imports matplotlib only for its report."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot
+
+    return matplotlib.pyplot
+
+
+def _subplots(*args: Any, **kwargs: Any) -> tuple[plt.Figure, Any]:
+    """pyplot's ``subplots`` at ``DPI``: laid out at the resolution it is saved at, a
+    figure's text is measured once for both (a tenth less drawing time than at 100 dpi)."""
+    return _pyplot().subplots(*args, dpi=DPI, **kwargs)
+
 
 #: Final-step error thresholds (px) of the precision columns and their plot.
 THRESHOLDS_PX = (1.0, 2.0, 5.0, 10.0)
@@ -358,7 +382,7 @@ def _controllers(records: list[dict[str, Any]]) -> list[str]:
 def _grid(count: int, columns: int = 3) -> tuple[plt.Figure, np.ndarray]:
     columns = min(count, columns)
     rows = -(-count // columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(5 * columns, 3.6 * rows), squeeze=False)
+    figure, axes = _subplots(rows, columns, figsize=(5 * columns, 3.6 * rows), squeeze=False)
     for axis in axes.ravel()[count:]:
         axis.set_visible(False)
     return figure, axes.ravel()
@@ -402,7 +426,7 @@ def _plot_per_suite(
     suites, names = _suites(records), _controllers(records)
     figure, axes = _grid(len(suites), columns)
     groups = _groups(records)
-    palette = plt.get_cmap("tab10" if len(names) <= 10 else "tab20")  # tab10: the C0-C9 cycle
+    palette = _pyplot().get_cmap("tab10" if len(names) <= 10 else "tab20")  # tab10: the C0-C9 cycle
     for axis, suite in zip(axes, suites, strict=False):
         for colour, name in enumerate(names):
             episodes = groups.get((suite, name))
@@ -621,7 +645,7 @@ def plot_tangents(record: dict[str, Any], path: Path, features: int = 3) -> None
     exact = np.array(record["tangents"]["exact"])
     shown = min(features, exact.shape[1])
     steps = tangent_steps(record)
-    figure, axes = plt.subplots(1, shown, figsize=(4.2 * shown, 3.4), squeeze=False)
+    figure, axes = _subplots(1, shown, figsize=(4.2 * shown, 3.4), squeeze=False)
     for index, axis in enumerate(axes[0]):
         if steps is not None:
             _shade_exploration(axis, record, label=index == 0)
@@ -657,7 +681,7 @@ def plot_tangents(record: dict[str, Any], path: Path, features: int = 3) -> None
 def plot_episode_error(record: dict[str, Any], path: Path) -> None:
     """RMS image error (px, log scale) against iteration for one episode, with the
     exploration steps shaded and the controller's events marked."""
-    figure, axis = plt.subplots(figsize=(6.4, 3.6))
+    figure, axis = _subplots(figsize=(6.4, 3.6))
     errors = np.maximum(record["errors_px"], 1e-3)
     axis.semilogy(np.arange(len(errors)), errors, "C0.-", ms=3, label="RMS error")
     _shade_exploration(axis, record, label=True)
@@ -683,9 +707,9 @@ def save_figure(figure: plt.Figure, path: Path) -> None:
     outside the axes included) and close it."""
     try:
         with atomic_path(path) as temporary:
-            figure.savefig(temporary, dpi=110, bbox_inches="tight", pad_inches=0.1)
+            figure.savefig(temporary, dpi=DPI, bbox_inches="tight", pad_inches=0.1)
     finally:
-        plt.close(figure)
+        _pyplot().close(figure)
 
 
 #: What ``write_report`` writes.
