@@ -21,7 +21,6 @@ from pkm_gym.benchmarks.episode import (
 from pkm_gym.benchmarks.step_log import logged_measurements
 from pkm_gym.benchmarks.suites import check_env_id
 
-from pkm_gym.hardware.loop import rms_px
 from pkm_gym.measurement import Measurement
 
 #: How far (px) a record's ``final_px`` may be from the RMS error of its log's last
@@ -67,7 +66,7 @@ def outcome_differences(
     if record["iterations"] != iterations:
         found.append(f"iterations={record['iterations']}, but the log holds {iterations}")
     final = measurements[-1]
-    error = rms_px(final)
+    error = final.rms_px
     if record["final_px"] is None or not abs(record["final_px"] - error) <= FINAL_PX_TOLERANCE:
         found.append(f"final_px={record['final_px']}, but the log ends at {error:.6g} px")
     if success != (failure is None):

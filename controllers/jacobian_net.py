@@ -29,6 +29,7 @@ from pkm_gym.controllers.training_env import TRAINING_FILE, check_training_env
 
 from pkm_gym.atomic_files import write_bytes_atomic, write_text_atomic
 from pkm_gym.measurement import Measurement
+from pkm_gym.nesting import loads_json
 
 DESCRIPTION_FILE = "jacobian.json"
 WEIGHTS_FILE = "jacobian.npz"
@@ -119,7 +120,8 @@ def load_jacobian_net(folder: Path) -> JacobianNet:
     """The network saved in ``folder``; ValueError naming what is missing or wrong (the
     format, a layer's shape or type, a non-finite weight or bound)."""
     try:
-        description = json.loads((folder / DESCRIPTION_FILE).read_text())
+        text = (folder / DESCRIPTION_FILE).read_text()
+        description = loads_json(text, str(folder / DESCRIPTION_FILE))
     except (OSError, ValueError) as error:
         raise ValueError(f"cannot read {folder / DESCRIPTION_FILE}: {error}") from error
     if not isinstance(description, dict) or description.get("format") != FORMAT:

@@ -125,7 +125,7 @@ def open_model(path: Path, env: gym.Env, trust: bool) -> tuple[BasePolicy, Norma
     if path.is_dir() and (path / DESCRIPTION_FILE).is_file():
         check_training_env(path / TRAINING_FILE, env)
         spaces_of = _with_error_space(env) if _trained_with_error(path) else env
-        return load_policy(path, spaces_of), load_normalizer(path, spaces_of)
+        return load_policy(path, spaces_of, trust), load_normalizer(path, spaces_of, trust)
     zip_path = path / ZIP_FILE if path.is_dir() else path
     if not zip_path.is_file():
         raise ValueError(

@@ -183,6 +183,11 @@ class Measurement:
         """goal_px - features_px, (2k,) px."""
         return self.goal_px - self.features_px
 
+    @property
+    def rms_px(self) -> float:
+        """RMS over the points of the distance (px) between features and goal."""
+        return float(np.sqrt(np.mean(np.sum(self.error_px.reshape(-1, 2) ** 2, axis=1))))
+
     def check(self, spec: ServoSpec) -> None:
         """ValueError unless the measurement's sizes are those of ``spec``."""
         if self.features_px.size != spec.n_features:

@@ -106,3 +106,21 @@ def test_servo_refuses_a_frame_over_the_pixel_limit_in_one_line(camera_folder, t
         assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
         assert err.startswith("pkm-gym servo: error: ")
         assert "a 6000x6100 frame is over MAX_FRAME_PIXELS" in err
+
+
+def test_servo_refuses_frames_of_another_size_than_the_goal(camera_folder, tmp_path, capsys):
+    """A camera folder whose frames are not the goal image's size is refused in one line
+    before any frame is servoed on."""
+    small = tmp_path / "small"
+    small.mkdir()
+    for path in sorted(camera_folder.glob("*.png"))[:2]:
+        frame = cv2.imread(str(path))
+        cv2.imwrite(str(small / path.name), cv2.resize(frame, (320, 240)))
+    goal = camera_folder.parent / "goal.png"
+    argv = ["servo", "--camera", str(small), "--goal", str(goal), "--joints", "3"]
+    with pytest.raises(SystemExit) as exit_info:
+        main([*argv, "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "320x240" in err
+    assert not (tmp_path / "run" / "episodes.jsonl").exists()

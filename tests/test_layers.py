@@ -26,7 +26,7 @@ LAYERS = (
     ("pkm_gym.mjcf_builder", "pkm_gym.rendering", "pkm_gym.camera"),
     ("pkm_gym.registry",),
     ("pkm_gym.robots",),
-    ("pkm_gym.kinematics", "pkm_gym.atomic_files", "pkm_gym.measurement"),
+    ("pkm_gym.kinematics", "pkm_gym.atomic_files", "pkm_gym.measurement", "pkm_gym.nesting"),
 )
 
 

@@ -317,6 +317,8 @@ def test_a_doctored_weight_file_is_refused_unless_trusted(tmp_path, change) -> N
         controllers.make(f"sb3:{folder}", env)
     trusted = load_policy(folder, env, trust=True)  # trust: loaded as it is
     assert trusted is not None
+    if change is not _as_int32:  # a trusted model of the right dtype runs as a controller
+        assert controllers.make(f"sb3:{folder}[trust=true]", env).policy is not None
 
 
 def test_without_hashes_dtypes_names_and_shapes_are_still_checked(tmp_path) -> None:

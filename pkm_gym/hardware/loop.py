@@ -27,11 +27,6 @@ def servo_spec(arm: JointArm, source: FeatureSource) -> ServoSpec:
     )
 
 
-def rms_px(m: Measurement) -> float:
-    """RMS over the points of the distance (px) between features and goal."""
-    return float(np.sqrt(np.mean(np.sum(m.error_px.reshape(-1, 2) ** 2, axis=1))))
-
-
 def servo(
     controller: Controller,
     arm: JointArm,
@@ -61,7 +56,7 @@ def servo(
         raise ValueError("the first frame does not show every marker: nothing to start from")
     m = Measurement(reading.features_px, goal, reading.visible, limited.read_joints())
     log, lost = StepLog(spec), np.zeros(spec.n_points, dtype=int)
-    errors, phases, path = [rms_px(m)], [], 0.0
+    errors, phases, path = [m.rms_px], [], 0.0
     act_seconds = move_seconds = 0.0
     failure, success = None, False
     controller.reset(m)
@@ -85,7 +80,7 @@ def servo(
         m = Measurement(reading.features_px, goal, reading.visible, limited.read_joints())
         act_seconds += acted - start
         move_seconds += time.perf_counter() - acted
-        errors.append(rms_px(m))
+        errors.append(m.rms_px)
         lost = np.where(m.visible, 0, lost + 1)
         if (lost > lost_steps).any():
             failure = "features_lost"

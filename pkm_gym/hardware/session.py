@@ -109,8 +109,9 @@ def camera_session(
     """One episode of ``controller_spec`` on the frames of ``source`` towards the markers
     of ``goal_image``, the arm a dry run; the record is written to ``out/episodes.jsonl``
     and the frames to ``out/frames`` (what a previous session left there removed)."""
-    goal = detect_goal(read_image(goal_image), n_points)
-    frames = open_frames(source)
+    goal_frame = read_image(goal_image)
+    goal = detect_goal(goal_frame, n_points)
+    frames = open_frames(source, (goal_frame.shape[1], goal_frame.shape[0]))
     first = next(frames, None)
     if first is None:
         raise ValueError(f"{source!r} gave no frame")
