@@ -128,7 +128,11 @@ def test_a_killed_worker_costs_nothing(tmp_path, clean) -> None:
     folder = tmp_path / "run"
     run = _new_run(folder)
     _await_lines(run, folder, 15)
-    workers = [p for p in _workers(run) if "resource_tracker" not in " ".join(p.cmdline())]
+    workers = [  # not multiprocessing's tracker, nor the fork server the workers come from
+        p
+        for p in _workers(run)
+        if "resource_tracker" not in " ".join(p.cmdline()) and not p.children()
+    ]
     workers[0].kill()
     assert run.wait(timeout=600) == 0, _log(folder)
     assert _untimed(read_records(folder / EPISODES)) == clean  # its episode ran again
