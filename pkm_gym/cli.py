@@ -348,6 +348,16 @@ def _trusting(suite: Suite) -> Suite:
     )
 
 
+def _skip_exit_collection() -> None:
+    """Freeze what is alive when the interpreter exits (``gc.freeze``), so that its last
+    collections skip it: half a second of a bench run's exit on a loaded 2-core machine."""
+    import atexit
+    import gc
+
+    atexit.unregister(gc.freeze)
+    atexit.register(gc.freeze)
+
+
 def _bench(args: argparse.Namespace) -> int:
     import os
     import signal
@@ -356,6 +366,7 @@ def _bench(args: argparse.Namespace) -> int:
     from pkm_gym.benchmarks.preferences import load_preferences
     from pkm_gym.benchmarks.run_folder import holds_run
 
+    _skip_exit_collection()
     preferences = load_preferences(args.config)
     folder, resume = _bench_folder(args, preferences.out)
     if not resume and holds_run(folder):  # a user's own folder is refused by bench itself
@@ -407,6 +418,7 @@ def _report(args: argparse.Namespace) -> int:
     from pkm_gym.benchmarks.records import EPISODES, read_records
     from pkm_gym.benchmarks.report import write_report
 
+    _skip_exit_collection()
     path = args.folder / EPISODES
     if not path.is_file():
         raise ValueError(f"{args.folder} holds no {EPISODES}")
