@@ -98,14 +98,14 @@ def collect_moves(
         obs, info = vector.reset(seed=seeds[seed_index])
         seed_index += 1
         q, s = env.q[:, :n].copy(), info["features_px"].reshape(num, -1).copy()
-        visible = _seen(env, s)
+        visible = _seen(info)
         resetting = np.zeros(num, dtype=bool)
         for _ in range(steps_per_reset):
             actions = rng.uniform(-1.0, 1.0, (num, n))
             obs, _, terminated, truncated, info = vector.step(actions)
             q_next = env.q[:, :n].copy()
             s_next = info["features_px"].reshape(num, -1).copy()
-            visible_next = _seen(env, s_next)
+            visible_next = _seen(info)
             good = ~resetting
             q0s.append(q[good])
             q1s.append(q_next[good])
@@ -120,13 +120,10 @@ def collect_moves(
     return Moves(*(np.concatenate(part)[:count] for part in (q0s, q1s, s0s, s1s, seens)))
 
 
-def _seen(env: Any, pixels: np.ndarray) -> np.ndarray:
-    """Per feature coordinate (M, 2k): the point is in front of the camera and inside
-    the image (finite and within its corners)."""
-    points = pixels.reshape(len(pixels), -1, 2)
-    corner = env.sensor.image_corner
-    inside = np.isfinite(points).all(axis=2) & np.all((points >= 0) & (points <= corner), axis=2)
-    return np.repeat(inside, 2, axis=1)
+def _seen(info: dict[str, Any]) -> np.ndarray:
+    """Per feature coordinate (M, 2k): the env saw the point (in front of the camera and
+    inside the image: not ``info["hidden"]``)."""
+    return np.repeat(~np.asarray(info["hidden"], dtype=bool), 2, axis=1)
 
 
 def check_configurations(vector: gym.vector.VectorEnv, count: int, seed: int) -> np.ndarray:
