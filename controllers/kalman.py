@@ -17,7 +17,6 @@ its value while its variance grows.
 from __future__ import annotations
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 
 def transition_matrix(w: np.ndarray, n_features: int) -> np.ndarray:
@@ -59,6 +58,9 @@ class FeatureJacobianFilter:
         beta_s: float | None = None,
     ) -> None:
         alpha, beta, beta_s = noise_variances(alpha, beta, beta_s)
+        # Imported here: filterpy brings scipy.stats (about 1 s), which only this filter needs.
+        from filterpy.kalman import KalmanFilter
+
         self.m, self.n = int(n_features), int(n_joints)
         self.alpha, self.beta, self.beta_s = alpha, beta, beta_s
         self.kf = KalmanFilter(dim_x=self.m * (self.n + 1), dim_z=self.m)
