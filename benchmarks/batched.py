@@ -14,7 +14,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.benchmarks.episode import make_controller
+from pkm_gym.benchmarks.episode import final_pose_error, make_controller
 from pkm_gym.benchmarks.jobs import Job, header
 from pkm_gym.benchmarks.suites import Suite
 
@@ -43,7 +43,6 @@ def run_batched(suite: Suite, spec: str, seeds: list[int]) -> list[dict[str, Any
         starts.append(env.unwrapped.data.qpos.copy())
         goals.append(env.unwrapped.q_goal.copy())
     steps = env.spec.max_episode_steps
-    env.close()
     vector = gym.make_vec(
         suite.env_id,
         num_envs=len(seeds),
@@ -55,6 +54,7 @@ def run_batched(suite: Suite, spec: str, seeds: list[int]) -> list[dict[str, Any
     episodes = [_Arm(float(rms)) for rms in info["rms_px"]]
     active = vector.unwrapped.task.active
     running = np.ones(len(seeds), dtype=bool)
+    final_q = np.array(starts)
     while running.any():
         start = time.perf_counter()
         actions = controller.act_batch(obs)
@@ -64,11 +64,15 @@ def run_batched(suite: Suite, spec: str, seeds: list[int]) -> list[dict[str, Any
         moved = np.linalg.norm(vector.unwrapped.q[:, list(active)] - q_before, axis=1)
         for i in np.flatnonzero(running):
             episodes[i].advance(info, i, float(moved[i]), seconds, controller.phase)
+        final_q[running] = vector.unwrapped.q[running]  # before a finished arm's autoreset
         running &= ~(terminated | truncated)
     vector.close()
+    pose_of = env.unwrapped.pose_error_between
+    poses = [pose_of(q, goal) for q, goal in zip(final_q, goals, strict=True)]
+    env.close()
     return [
-        header(suite, spec, seed) | arm.record(controller)
-        for seed, arm in zip(seeds, episodes, strict=True)
+        header(suite, spec, seed) | arm.record(controller) | final_pose_error(pose)
+        for seed, arm, pose in zip(seeds, episodes, poses, strict=True)
     ]
 
 

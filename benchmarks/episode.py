@@ -94,12 +94,16 @@ def step_times(
     }
 
 
-def final_pose_error(info: dict[str, Any]) -> dict[str, float | None]:
-    """A record's final pose error fields from the env's last ``info``: the hand's
-    position error (mm) and orientation error (deg) from its goal pose, eye-in-hand the
-    wrist camera's (``privileged_pose_error``, analysis only); None without privileged
-    info."""
-    error = info.get("privileged_pose_error")
+def final_pose_error(info_or_error: dict[str, Any] | np.ndarray) -> dict[str, float | None]:
+    """A record's final pose error fields from the env's last ``info`` (or the error
+    itself): the hand's position error (mm) and orientation error (deg) from its goal
+    pose, eye-in-hand the wrist camera's (``privileged_pose_error``, analysis only); None
+    without privileged info."""
+    error = (
+        info_or_error.get("privileged_pose_error")
+        if isinstance(info_or_error, dict)
+        else info_or_error
+    )
     return {
         "final_position_error_mm": None if error is None else 1000.0 * float(error[0]),
         "final_orientation_error_deg": None if error is None else float(np.degrees(error[1])),

@@ -23,7 +23,13 @@ SUITE = Suite(
     controllers=(SPEC,),
 )
 TIMING = set(TIMING_FIELDS) | {"steps"}  # batched records log no steps
-CONTINUOUS = {"errors_px", "final_px", "joint_path_rad"}
+CONTINUOUS = {
+    "errors_px",
+    "final_px",
+    "joint_path_rad",
+    "final_position_error_mm",
+    "final_orientation_error_deg",
+}
 
 
 def test_batched_records_equal_the_per_episode_records() -> None:

@@ -216,6 +216,17 @@ class PKMEnv(gym.Env):
         q = self.data.qpos.copy() if q is None else np.asarray(q, dtype=float)
         return self.sensor.jacobian(q, self.data)[:, self.active]
 
+    def pose_error_between(self, q: np.ndarray, q_goal: np.ndarray) -> np.ndarray:
+        """Privileged: ``privileged_pose_error`` (position m, rotation angle rad) of the
+        hand, eye-in-hand the wrist camera, at ``q`` from its pose at ``q_goal`` (rad,
+        all joints), computed on scratch data: the episode is not touched."""
+        now, goal = mujoco.MjData(self.model), mujoco.MjData(self.model)
+        for data, angles in ((now, q), (goal, q_goal)):
+            data.qpos[:] = angles
+            mujoco.mj_kinematics(self.model, data)
+            mujoco.mj_camlight(self.model, data)
+        return pose_error(now, goal, self._pose_camera)
+
     # ----- Gymnasium API ------------------------------------------------------------------
     def _observation(self) -> dict[str, np.ndarray]:
         q_norm = self.data.qpos[: self.n_joints] * self._q_gain - self._q_offset
