@@ -29,6 +29,8 @@ REFERENCE = Path(__file__).parent / "data" / "shipped_model_actions.npz"
 SAC_3J = "puma560_eye_to_hand_3j_sac"
 #: The models converted from SB3 zips, whose reference actions REFERENCE holds.
 CONVERTED = (SAC_3J, "puma560_eye_to_hand_3j_ppo", "puma560_eye_to_hand_6j_sac")
+#: PPO at 2M env steps on the held-out protocol's envs (docs/learned.md), normalised.
+PPO_2M = tuple(f"puma560_eye_to_hand_{n}j_ppo_2m_s{seed}" for n in (3, 6) for seed in (0, 1, 2))
 #: The models written in the safe format by training itself (docs/learned.md).
 TRAINED_SAFE = (
     "puma560_eye_to_hand_3j_dagger",
@@ -36,6 +38,7 @@ TRAINED_SAFE = (
     "puma560_eye_in_hand_3j_dagger",
     "puma560_eye_to_hand_3j_sac_log",
     "puma560_eye_to_hand_3j_ppo_log",
+    *PPO_2M,
 )
 OBS_KEYS = ("achieved_goal", "desired_goal", "observation")
 
@@ -270,6 +273,7 @@ def test_shipped_models_record_the_sha256_of_their_files() -> None:
 
 NORMALISED = (SAC_3J, "puma560_eye_to_hand_3j_ppo", "puma560_eye_to_hand_6j_sac")
 NORMALISED += ("puma560_eye_to_hand_3j_sac_log", "puma560_eye_to_hand_3j_ppo_log")
+NORMALISED += PPO_2M
 
 
 def _doctored_weights(tmp_path: Path, change, hashes: bool = True) -> Path:
