@@ -55,6 +55,7 @@ nav:
       - Layout: layout.md
   - Results:
       - Learning vs PKM: learned.md
+      - Held-out benchmark summary: learned/heldout/summary.md
       - "Vision: occlusion, noise, calibration": vision.md
       - The report's figures: figures/figures.md
       - Throughput: throughput.md
