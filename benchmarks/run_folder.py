@@ -32,14 +32,15 @@ RUN_FILES = (EPISODES, RUN_INFO, SUITES_FILE, *REPORT_FILES)
 
 
 @contextmanager
-def run_lock(folder: Path) -> Iterator[None]:
+def run_lock(folder: Path, name: str = LOCK_FILE, tool: str = TOOL) -> Iterator[None]:
     """Hold ``folder``'s lock for the block, so that one session at a time writes a run
     folder: ``LOCK_FILE``, an exclusive ``flock`` on a file that names the holder (pid,
     host, start). ValueError naming the holder when a live session holds it. A lock file
     whose session ended without removing it (killed) is taken over, saying so on
     stderr; one left by a host other than this one is refused, being unknowable from
     here. The folder is created if need be (and removed again if the block leaves it
-    empty)."""
+    empty). ``name`` and ``tool``: the lock file's name and the command that holds it
+    (``pkm-gym train`` holds its folder too)."""
     if folder.exists() and not folder.is_dir():
         raise ValueError(f"{folder} is a file; give a folder for the results")
     created = not folder.exists()
@@ -47,8 +48,8 @@ def run_lock(folder: Path) -> Iterator[None]:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise ValueError(f"cannot create {folder}: {error.strerror}") from None
-    path = folder / LOCK_FILE
-    descriptor = _lock(path)
+    path = folder / name
+    descriptor = _lock(path, tool)
     try:
         yield
     finally:
@@ -58,7 +59,7 @@ def run_lock(folder: Path) -> Iterator[None]:
             folder.rmdir()
 
 
-def _lock(path: Path) -> int:
+def _lock(path: Path, tool: str) -> int:
     """A descriptor of ``path`` holding its exclusive flock, the holder's line written."""
     import fcntl
 
@@ -70,7 +71,7 @@ def _lock(path: Path) -> int:
             holder = _holder(_read(descriptor)) or "a session that is starting"
             os.close(descriptor)
             raise ValueError(
-                f"{path.parent} is being written by another pkm-gym bench ({holder}); "
+                f"{path.parent} is being written by another {tool} ({holder}); "
                 "wait for it to end, or give another folder"
             ) from None
         try:
@@ -85,7 +86,7 @@ def _lock(path: Path) -> int:
         if previous.get("host") != socket.gethostname():
             os.close(descriptor)
             raise ValueError(
-                f"{path} names a pkm-gym bench on another host ({left}); if it is not "
+                f"{path} names a {tool} on another host ({left}); if it is not "
                 f"running, remove {path}"
             )
         print(f"{path}: taking over the lock of {left}, no longer running", file=sys.stderr)

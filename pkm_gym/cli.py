@@ -446,11 +446,23 @@ def _train_summary(result: TrainResult) -> dict[str, Any]:
     return summary
 
 
+#: The lock a training run holds on its --out folder while it runs (it writes its files
+#: at the end, so the folder alone would not stop a second run into it).
+TRAIN_LOCK = "train.lock"
+
+
 def _train(args: argparse.Namespace) -> int:
+    from pkm_gym.benchmarks.run_folder import run_lock
     from pkm_gym.benchmarks.suites import ad_hoc_suite
 
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", "0")
     _claim_output(args.out, "--out", args.force, folder=True)
+    with run_lock(args.out, TRAIN_LOCK, "pkm-gym train"):
+        return _train_locked(args, suite)
+
+
+def _train_locked(args: argparse.Namespace, suite: Suite) -> int:
+    """``train`` once its folder is held: the algorithm's trainer."""
     if args.algo in ("dagger", "bc"):
         return _imitate(args, suite.env_id, suite.env_kwargs)
     if args.algo == "jacobian":

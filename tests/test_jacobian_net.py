@@ -268,3 +268,25 @@ def test_a_zip_bomb_is_not_read(taught, tmp_path) -> None:
             archive.writestr(name, payload)
     with pytest.raises(ValueError, match="uncompressed"):
         load_jacobian_net(folder)
+
+
+def test_a_second_training_run_into_a_running_ones_folder_is_refused(tmp_path, capsys) -> None:
+    """A training run writes its files only at the end, so it holds a lock on its folder
+    while it runs: a second run into it is refused in one line, --force or not."""
+    from pkm_gym.benchmarks.run_folder import run_lock
+
+    from pkm_gym.cli import TRAIN_LOCK, main
+
+    out = tmp_path / "run"
+    argv = ["train", "--algo", "jacobian", "--env", ENV_ID, "--env-kwargs", json.dumps(KWARGS)]
+    argv += ["--steps", "1000", "--out", str(out), "--quiet"]
+    with run_lock(out, TRAIN_LOCK, "pkm-gym train"):  # a run in progress
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 2 and "is not empty" in capsys.readouterr().err
+        with pytest.raises(SystemExit) as exit_info:
+            main([*argv, "--force"])
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
+        assert "is being written by another pkm-gym train (pid" in err
+    assert not out.exists()  # the lock's folder, left empty, is removed with the lock
