@@ -108,7 +108,12 @@ def _layer_sizes(description: dict, where: Path) -> list[int]:
     counts = [n, k, *(hidden if isinstance(hidden, list) else [None])]
     if not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in counts):
         raise ValueError(f"{where}: n_joints, n_points and hidden must be positive integers")
-    if len(hidden) > MAX_LAYERS or max(hidden) > MAX_WIDTH or n > MAX_JOINTS or k > MAX_POINTS:
+    if (
+        len(hidden) > MAX_LAYERS
+        or max(hidden, default=0) > MAX_WIDTH
+        or n > MAX_JOINTS
+        or k > MAX_POINTS
+    ):
         raise ValueError(
             f"{where}: at most {MAX_LAYERS} hidden layers of {MAX_WIDTH}, {MAX_JOINTS} "
             f"joints and {MAX_POINTS} points"
