@@ -31,6 +31,12 @@ TIMING_FIELDS = (
 Key = tuple[str, str, int]
 
 
+def final_px(record: dict[str, Any]) -> float | None:
+    """The RMS error (px) at the episode's last step, None for a crashed worker's."""
+    errors = record.get("errors_px")
+    return float(errors[-1]) if errors else record.get("final_px")
+
+
 def record_key(record: dict[str, Any]) -> Key:
     """(suite name, controller spec, seed) of a record."""
     return record["suite"], record["controller"], record["seed"]

@@ -16,6 +16,7 @@ from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from pkm_gym.benchmarks.records import final_px
 from pkm_gym.benchmarks.seed_groups import family_section
 from pkm_gym.benchmarks.statistics import (
     RESAMPLES,
@@ -114,18 +115,12 @@ def _statistic(
     return float(reduce(values)) if values else None
 
 
-def _final_px(episode: dict[str, Any]) -> float | None:
-    """The error (px) at the episode's last step, None for a crashed worker's."""
-    errors = episode.get("errors_px")
-    return float(errors[-1]) if errors else episode.get("final_px")
-
-
 def precision(episodes: list[dict[str, Any]]) -> dict[str, float | None]:
     """Fraction of ``episodes`` whose final-step error is within each of ``THRESHOLDS_PX``
     (``final_at_<t>px``), fraction that ever came within the env's ``success_px``
     (``reached_success_px``, first contact), and the median and p90 final error (px).
     Crashed episodes (no errors) count as misses and are left out of the error figures."""
-    finals = [_final_px(e) for e in episodes]
+    finals = [final_px(e) for e in episodes]
     known = np.array([f for f in finals if f is not None], dtype=float)
     reached = [
         bool(e.get("errors_px"))
@@ -533,7 +528,7 @@ def plot_success_vs_threshold(records: list[dict[str, Any]], path: Path) -> None
     def draw(
         axis: plt.Axes, episodes: list[dict[str, Any]], colour: Colour, name: str, width: float
     ) -> None:
-        finals = np.array([f for f in map(_final_px, episodes) if f is not None], dtype=float)
+        finals = np.array([f for f in map(final_px, episodes) if f is not None], dtype=float)
         rate = [(finals <= t).sum() / len(episodes) for t in thresholds]
         axis.step(
             thresholds, rate, where="post", color=colour, lw=width, label=name, zorder=2 + width

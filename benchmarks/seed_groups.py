@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from pkm_gym.benchmarks.records import final_px
 from pkm_gym.benchmarks.statistics import wilson_interval
 
 #: A controller spec of a seeded model: family, then ``_s`` and the training seed.
@@ -34,12 +35,6 @@ class FamilyScore:
     pooled: dict[float, tuple[float, float]]
 
 
-def _final_px(record: dict[str, Any]) -> float:
-    errors = record.get("errors_px")
-    final = errors[-1] if errors else record.get("final_px")
-    return float("inf") if final is None else float(final)  # a crash is a miss
-
-
 def family_scores(records: list[dict[str, Any]]) -> list[FamilyScore]:
     """One score per (suite, family) with at least two seeded members, in first-seen
     order."""
@@ -48,7 +43,10 @@ def family_scores(records: list[dict[str, Any]]) -> list[FamilyScore]:
         match = SEEDED.match(record["controller"])
         if match:
             members = groups.setdefault((record["suite"], match["family"]), {})
-            members.setdefault(record["controller"], []).append(_final_px(record))
+            final = final_px(record)  # a crash (None) is a miss
+            members.setdefault(record["controller"], []).append(
+                float("inf") if final is None else final
+            )
     scores = []
     for (suite, family), members in groups.items():
         if len(members) < 2:
