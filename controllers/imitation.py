@@ -25,7 +25,6 @@ fixed tasks of the env as given (final-step error), which makes the learning cur
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import time
@@ -37,6 +36,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from pkm_gym.controllers.base import Controller
+from pkm_gym.controllers.learning_curves import curve_csv
 from pkm_gym.controllers.policy_files import save_policy
 from pkm_gym.controllers.registry import make
 from pkm_gym.controllers.training import _machine, _versions
@@ -172,14 +172,6 @@ def evaluate(policy: ActorCriticPolicy, vector: gym.vector.VectorEnv) -> np.ndar
     return final
 
 
-def _curve_csv(rows: list[tuple]) -> bytes:
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(CURVE_COLUMNS)
-    writer.writerows(rows)
-    return text.getvalue().encode()
-
-
 def _curve_png(rows: list[tuple], title: str) -> bytes:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -266,7 +258,7 @@ def imitate(
     finally:
         torch.set_num_threads(threads)
     save_policy(model, None, out_dir)
-    write_bytes_atomic(out_dir / "learning_curve.csv", _curve_csv(rows))
+    write_bytes_atomic(out_dir / "learning_curve.csv", curve_csv(CURVE_COLUMNS, rows))
     algo = "bc" if config.beta_decay == 1 else "dagger"
     title = f"{algo} from {config.expert}: {env_id} {env_kwargs}"
     write_bytes_atomic(out_dir / "learning_curve.png", _curve_png(rows, title))

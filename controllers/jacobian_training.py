@@ -22,7 +22,6 @@ evaluation suites' seeds (disjoint task streams).
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import platform
@@ -35,6 +34,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from pkm_gym.controllers.jacobian_net import TRAINING_FILE, JacobianNet
+from pkm_gym.controllers.learning_curves import curve_csv
 
 from pkm_gym.atomic_files import write_bytes_atomic, write_text_atomic
 
@@ -274,7 +274,7 @@ def teach_jacobian(
     finally:
         torch.set_num_threads(threads)
     net.save(out_dir)
-    write_bytes_atomic(out_dir / "learning_curve.csv", _curve_csv(rows))
+    write_bytes_atomic(out_dir / "learning_curve.csv", curve_csv(CURVE_COLUMNS, rows))
     write_bytes_atomic(out_dir / "learning_curve.png", _curve_png(rows, f"{env_id} {env_kwargs}"))
     record = {
         "algo": "jacobian",
@@ -299,14 +299,6 @@ def teach_jacobian(
     text = json.dumps(record, indent=2) + "\n"
     write_text_atomic(out_dir / TRAINING_FILE, text)
     return json.loads(text)
-
-
-def _curve_csv(rows: list[tuple]) -> bytes:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer)
-    writer.writerow(CURVE_COLUMNS)
-    writer.writerows(rows)
-    return buffer.getvalue().encode()
 
 
 def _curve_png(rows: list[tuple], title: str) -> bytes:

@@ -12,13 +12,24 @@ pkm_gym.controllers.learning_curves`` redraws ``docs/learned/learning_vs_pkm.png
 from __future__ import annotations
 
 import csv
+import io
 import json
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
 IMITATION = ("dagger", "bc")
 THRESHOLDS = ((5, "final_at_5px"), (1, "final_at_1px"))
+
+
+def curve_csv(columns: tuple[str, ...], rows: Iterable[tuple]) -> bytes:
+    """A ``learning_curve.csv``: the ``columns`` header, then one line per row."""
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows(rows)
+    return text.getvalue().encode()
 
 
 def _rows(path: Path) -> list[dict[str, str]]:

@@ -12,7 +12,6 @@ load only with trust), the learning curve (``learning_curve.csv`` and ``.png``) 
 from __future__ import annotations
 
 import copy
-import csv
 import importlib.util
 import io
 import json
@@ -30,6 +29,7 @@ import mujoco
 import numpy as np
 import stable_baselines3
 import torch
+from pkm_gym.controllers.learning_curves import curve_csv
 from pkm_gym.controllers.policy_files import save_policy
 from stable_baselines3 import PPO, SAC, HerReplayBuffer
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -156,11 +156,8 @@ def _build_model(algo: str, hp: dict[str, Any], venv: VecEnv, seed: int) -> Base
 
 
 def _curve_csv(rows: list[tuple[int, float, int, bool]]) -> bytes:
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(CURVE_COLUMNS)
-    writer.writerows((steps, f"{ret:.6g}", length, int(ok)) for steps, ret, length, ok in rows)
-    return text.getvalue().encode()
+    formatted = ((steps, f"{ret:.6g}", length, int(ok)) for steps, ret, length, ok in rows)
+    return curve_csv(CURVE_COLUMNS, formatted)
 
 
 def _rolling_mean(values: np.ndarray) -> np.ndarray:
