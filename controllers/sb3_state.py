@@ -3,7 +3,8 @@ arrays (no pickle), and back into a freshly built model and env of the same run.
 
 Taken at the start of a rollout (the policy updated, no step of the rollout taken; for
 SAC every env step is one), it holds all that the rest of the run depends on: the
-networks and their optimisers' moments, SAC's entropy coefficient, the step and update
+networks and their optimisers' moments (for sbx's JAX algorithms: ``sbx_state``), SAC's
+entropy coefficient, the step and update
 counters, the last observation (normalised and, for SAC, original) and episode starts,
 the ``VecNormalize`` statistics and its running returns, the filled rows of the replay
 buffer (HER's episode bookkeeping included), the Python, numpy and torch generators and
@@ -265,6 +266,10 @@ def run_state(model: BaseAlgorithm) -> tuple[dict[str, Any], dict[str, np.ndarra
     record["rng"], rng_arrays = global_rng_state()
     arrays.update(rng_arrays)
     record["action_space_rng"] = generator_state(model.action_space.np_random)
+    if _is_sbx(model):
+        from pkm_gym.controllers.sbx_state import jax_state
+
+        record["jax"] = jax_state(model, arrays)
     return record, arrays
 
 
@@ -295,3 +300,15 @@ def set_run_state(model: BaseAlgorithm, record: dict[str, Any], arrays: dict[str
     set_global_rng_state(record["rng"], arrays)
     rng = generator_from_state(record["action_space_rng"])
     model.action_space.np_random.bit_generator.state = rng.bit_generator.state
+    if _is_sbx(model) != ("jax" in record):
+        raise ValueError("the checkpoint's networks are not of this run's library")
+    if "jax" in record:
+        from pkm_gym.controllers.sbx_state import set_jax_state
+
+        set_jax_state(model, record["jax"], arrays)
+
+
+def _is_sbx(model: BaseAlgorithm) -> bool:
+    """Whether ``model`` is one of sbx's JAX algorithms (its networks in flax states,
+    ``sbx_state``), without importing JAX for a stable-baselines3 one."""
+    return type(model).__module__.split(".")[0] == "sbx"

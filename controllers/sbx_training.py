@@ -1,8 +1,11 @@
-"""Training the JAX implementations of SAC, TQC and CrossQ (``sbx``, the ``sbx`` extra) on
-pkm-gym envs, as ``pkm-gym train --algo sbx-sac|sbx-tqc|sbx-crossq``.
+"""The JAX implementations of SAC, TQC and CrossQ (``sbx``, the ``sbx`` extra) on pkm-gym
+envs, as ``pkm-gym train --algo sbx-sac|sbx-tqc|sbx-crossq``: what ``training.train``
+needs to run them (the model, the effective hyperparameters, the record's additions) and
+the export of the trained actor.
 
-The run writes what ``controllers.training.train`` writes: the policy in the safe format
-that ``sb3:FOLDER`` loads (the trained actor as a stable-baselines3 SAC policy, see
+A run is trained, checkpointed and resumed as an SB3 one (``training``; the JAX state in
+``sbx_state``) and writes the same files: the policy in the safe format that
+``sb3:FOLDER`` loads (the trained actor as a stable-baselines3 SAC policy, see
 ``export_policy``), sbx's own ``model.zip`` and ``model_vecnormalize.pkl`` (pickles: they
 load only with trust, with ``sbx.SAC.load`` and so on), the learning curve and
 ``training.json``. Hyperparameters come from the ``[sbx-*]`` tables of
@@ -16,11 +19,6 @@ as ``update_to_data``. sbx takes the goal-conditioned Dict observation as it is
 from __future__ import annotations
 
 import copy
-import io
-import json
-import pickle
-import sys
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -28,54 +26,14 @@ import gymnasium as gym
 import numpy as np
 import torch
 from pkm_gym.controllers.policy_files import save_policy
-from pkm_gym.controllers.training import (
-    HYPERPARAMS_FILE,
-    REPLAY_BUFFERS,
-    ROLLING_EPISODES,
-    VECNORMALIZE_SUFFIX,
-    TrainResult,
-    _build_env,
-    _curve_csv,
-    _curve_png,
-    _EpisodeRecorder,
-    _machine,
-    _merged,
-    _progress_bar_available,
-    _versions,
-)
+from pkm_gym.controllers.training import REPLAY_BUFFERS, SBX_ALGORITHMS, hyperparameters
 from stable_baselines3 import SAC
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
-
-from pkm_gym.atomic_files import write_bytes_atomic
 
 if TYPE_CHECKING:
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:
-    import tomli as tomllib
-
-#: ``--algo`` name -> the sbx class's name.
-SBX_ALGORITHMS = {"sbx-sac": "SAC", "sbx-tqc": "TQC", "sbx-crossq": "CrossQ"}
 INSTALL_HINT = "the sbx algorithms need the sbx extra: pip install 'pkm-gym[rl,sbx]'"
-
-
-class _WallClockLimit(BaseCallback):
-    """Stops training once ``limit_s`` seconds of wall time have passed since it began."""
-
-    def __init__(self, limit_s: float | None) -> None:
-        super().__init__()
-        self.limit_s, self.reached, self._start = limit_s, False, 0.0
-
-    def _on_training_start(self) -> None:
-        self._start = time.perf_counter()
-
-    def _on_step(self) -> bool:
-        if self.limit_s is not None and time.perf_counter() - self._start >= self.limit_s:
-            self.reached = True
-        return not self.reached
 
 
 def sbx_class(algo: str) -> type[OffPolicyAlgorithm]:
@@ -94,8 +52,7 @@ def sbx_hyperparameters(algo: str) -> dict[str, Any]:
     """The ``[algo]`` table of ``rl_hyperparams.toml`` (``algo`` e.g. ``"sbx-sac"``)."""
     if algo not in SBX_ALGORITHMS:
         raise ValueError(f"unknown sbx algo {algo!r}; valid: {sorted(SBX_ALGORITHMS)}")
-    with HYPERPARAMS_FILE.open("rb") as file:
-        return copy.deepcopy(tomllib.load(file)[algo])
+    return hyperparameters(algo)
 
 
 def gradient_steps(hp: dict[str, Any], num_envs: int) -> int:
@@ -195,102 +152,19 @@ def export_policy(model: OffPolicyAlgorithm, normalizer: VecNormalize | None, fo
     save_policy(shell, normalizer, folder)
 
 
-def train_sbx(
-    algo: str,
-    env_id: str,
-    env_kwargs: dict[str, Any],
-    steps: int,
-    out_dir: Path,
-    seed: int = 0,
-    max_wall_s: float | None = None,
-    progress: bool = True,
-    overrides: dict[str, Any] | None = None,
-    num_envs: int = 1,
-    command: str | None = None,
-) -> TrainResult:
-    """Train the sbx ``algo`` as ``controllers.training.train`` trains an SB3 one (same
-    arguments, files and record), on JAX's CPU backend; ``training.json`` adds the
-    update-to-data ratio and the effective ``learning_starts``."""
-    if steps < 1:
-        raise ValueError(f"steps must be >= 1, got {steps}")
-    if num_envs < 1:
-        raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-    if max_wall_s is not None and max_wall_s < 0:
-        raise ValueError(f"max_wall_s must be >= 0 or None, got {max_wall_s}")
-    hp = _merged(sbx_hyperparameters(algo), overrides or {})
-    run_hp = effective_hyperparameters(hp, env_id, env_kwargs, num_envs)
-    sbx_class(algo)  # the install check, before an env is built
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    venv = _build_env(env_id, env_kwargs, run_hp, num_envs)
-    normalizer = venv if isinstance(venv, VecNormalize) else None
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # SB3's replay buffers hand torch tensors to sbx
-    try:
-        model = build_sbx_model(algo, run_hp, venv, seed)
-        recorder, limit = _EpisodeRecorder(), _WallClockLimit(max_wall_s)
-        start = time.perf_counter()
-        model.learn(
-            total_timesteps=steps,
-            callback=CallbackList([recorder, limit]),
-            progress_bar=progress and _progress_bar_available(),
-        )
-        wall_s = time.perf_counter() - start
-        machine = _machine()
-        export_policy(model, normalizer, out_dir)
-    finally:
-        torch.set_num_threads(threads)
-        venv.close()
-
+def sbx_record(record: dict[str, Any], model: OffPolicyAlgorithm, hp: dict[str, Any]) -> dict:
+    """``training.json``'s ``record`` of a finished session of an sbx run with what it
+    adds: gradient steps done, the update-to-data ratio, the effective
+    ``learning_starts`` (``hp``: the hyperparameters the model was built with), the
+    sbx and JAX versions and JAX's devices."""
     import jax
     import sbx
 
-    model_path = out_dir / "model.zip"
-    buffer = io.BytesIO()
-    model.save(buffer)
-    write_bytes_atomic(model_path, buffer.getvalue())
-    vecnormalize_path = None
-    if normalizer is not None:
-        vecnormalize_path = out_dir / f"{model_path.stem}{VECNORMALIZE_SUFFIX}"
-        write_bytes_atomic(vecnormalize_path, pickle.dumps(normalizer))
-    rows = recorder.rows
-    csv_path, png_path = out_dir / "learning_curve.csv", out_dir / "learning_curve.png"
-    write_bytes_atomic(csv_path, _curve_csv(rows))
-    write_bytes_atomic(png_path, _curve_png(rows, f"{algo} on {env_id} {env_kwargs}"))
-    successes = np.array([row[3] for row in rows[-ROLLING_EPISODES:]], dtype=float)
-    final_success_rate = float(successes.mean()) if len(successes) else 0.0
-    record = {
-        "algo": algo,
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "seed": seed,
-        "num_envs": num_envs,
-        "steps_requested": steps,
-        "steps_done": int(model.num_timesteps),
+    return {
+        **record,
         "gradient_steps_done": int(model._n_updates),
-        "update_to_data": update_to_data(run_hp, num_envs),
-        "learning_starts": int(run_hp["learning_starts"]),
-        "max_wall_s": max_wall_s,
-        "stopped_by_wall_clock": limit.reached,
-        "wall_s": round(wall_s, 2),
-        "episodes": len(rows),
-        "final_success_rate": final_success_rate,
-        "command": command,
-        "hyperparameters": hp,
-        "versions": {**_versions(), "sbx": sbx.__version__, "jax": jax.__version__},
-        "machine": {**machine, "jax_devices": [str(device) for device in jax.devices()]},
+        "update_to_data": update_to_data(hp, int(record["num_envs"])),
+        "learning_starts": int(hp["learning_starts"]),
+        "versions": {**record["versions"], "sbx": sbx.__version__, "jax": jax.__version__},
+        "machine": {**record["machine"], "jax_devices": [str(d) for d in jax.devices()]},
     }
-    metadata_path = out_dir / "training.json"
-    write_bytes_atomic(metadata_path, (json.dumps(record, indent=2) + "\n").encode())
-    return TrainResult(
-        folder=out_dir,
-        model=model_path,
-        vecnormalize=vecnormalize_path,
-        learning_curve_csv=csv_path,
-        learning_curve_png=png_path,
-        metadata=metadata_path,
-        steps_done=int(model.num_timesteps),
-        wall_s=wall_s,
-        episodes=len(rows),
-        final_success_rate=final_success_rate,
-    )

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import importlib.util
+import inspect
 import io
 import json
 import os
@@ -83,13 +84,58 @@ class TrainResult:
     stopped_by: int | None = None
 
 
+#: The JAX algorithms of the sbx extra (``sbx_training``), trained by ``train`` too:
+#: ``--algo`` name -> the sbx class's name.
+SBX_ALGORITHMS = {"sbx-sac": "SAC", "sbx-tqc": "TQC", "sbx-crossq": "CrossQ"}
+
+
 def hyperparameters(algo: str) -> dict[str, Any]:
-    """The hyperparameter table of ``algo`` (``"sac"`` or ``"ppo"``) from the TOML file."""
-    if algo not in ALGORITHMS:
-        raise ValueError(f"unknown algo {algo!r}; valid: {sorted(ALGORITHMS)}")
+    """The hyperparameter table of ``algo`` (``"sac"``, ``"ppo"`` or one of
+    ``SBX_ALGORITHMS``) from the TOML file."""
+    valid = sorted(ALGORITHMS) + list(SBX_ALGORITHMS)
+    if algo not in valid:
+        raise ValueError(f"unknown algo {algo!r}; valid: {valid}")
     with HYPERPARAMS_FILE.open("rb") as file:
         tables = tomllib.load(file)
     return copy.deepcopy(tables[algo])
+
+
+def utd_overrides(
+    algo: str, ratio: float, num_envs: int, overrides: dict[str, Any]
+) -> dict[str, Any]:
+    """The ``gradient_steps`` that give ``ratio`` gradient steps per env step on
+    ``num_envs`` arms (``train_freq`` steps of them between updates, from ``overrides``
+    or the table); ValueError for PPO, or where that count is not whole."""
+    if algo == "ppo" or algo not in ALGORITHMS and algo not in SBX_ALGORITHMS:
+        raise ValueError(f"an update-to-data ratio is for sac and sbx-*, not {algo!r}")
+    train_freq = overrides.get("train_freq", hyperparameters(algo).get("train_freq", 1))
+    if not isinstance(train_freq, int):
+        raise ValueError("an update-to-data ratio needs an integer train_freq (env steps)")
+    steps = ratio * train_freq * num_envs
+    if steps < 1 or abs(steps - round(steps)) > 1e-9:
+        raise ValueError(
+            f"an update-to-data ratio of {ratio:g} on {num_envs} arm(s) with train_freq "
+            f"{train_freq} is {steps:g} gradient steps per update: it must be a whole number"
+        )
+    return {"gradient_steps": int(round(steps))}
+
+
+def _check_overrides(algo: str, overrides: dict[str, Any]) -> None:
+    """ValueError naming an override that is neither a hyperparameter of the table nor an
+    argument of the algorithm's constructor."""
+    table = hyperparameters(algo)
+    if algo in SBX_ALGORITHMS:
+        from pkm_gym.controllers.sbx_training import sbx_class
+
+        cls: type = sbx_class(algo)
+    else:
+        cls = ALGORITHMS[algo]
+    known = set(table) | set(inspect.signature(cls.__init__).parameters) - {"self", "env"}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ValueError(
+            f"unknown hyperparameter {unknown[0]!r} for {algo}; valid: {sorted(known)}"
+        )
 
 
 def _merged(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
@@ -139,6 +185,10 @@ def _build_env(
 
 
 def _build_model(algo: str, hp: dict[str, Any], venv: VecEnv, seed: int) -> BaseAlgorithm:
+    if algo in SBX_ALGORITHMS:
+        from pkm_gym.controllers.sbx_training import build_sbx_model
+
+        return build_sbx_model(algo, hp, venv, seed)
     # A copy: SB3 adds entries to the policy_kwargs it is given.
     kwargs = {k: copy.deepcopy(v) for k, v in hp.items() if k not in ("policy", "normalize")}
     if "replay_buffer_class" in kwargs:
@@ -324,6 +374,7 @@ def train(
     every ``checkpoint_every`` env steps, and on SIGINT or SIGTERM, which stop the run
     at the next boundary; ``resume`` continues it. ``callbacks``: SB3 callbacks called
     after the run's own."""
+    _check_overrides(algo, overrides or {})
     hp = _merged(hyperparameters(algo), overrides or {})
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
@@ -375,6 +426,19 @@ def resume(
     )
 
 
+def _run_hyperparameters(run: dict[str, Any]) -> dict[str, Any]:
+    """The hyperparameters the run's model is built with: the table (and overrides) of
+    ``run``, for an sbx algorithm with ``learning_starts`` raised where hindsight replay
+    needs it (``sbx_training.effective_hyperparameters``; sbx's install checked first)."""
+    hp = run["hyperparameters"]
+    if run["algo"] not in SBX_ALGORITHMS:
+        return hp
+    from pkm_gym.controllers.sbx_training import effective_hyperparameters, sbx_class
+
+    sbx_class(run["algo"])  # the install check, before an env is built
+    return effective_hyperparameters(hp, run["env_id"], run["env_kwargs"], run["num_envs"])
+
+
 def _session(
     run: dict[str, Any],
     out_dir: Path,
@@ -391,7 +455,7 @@ def _session(
     if checkpoint_every < 1:
         raise ValueError(f"checkpoint_every must be >= 1 env step, got {checkpoint_every}")
     algo, env_id, env_kwargs = run["algo"], run["env_id"], run["env_kwargs"]
-    hp = run["hyperparameters"]
+    hp = _run_hyperparameters(run)
     out_dir.mkdir(parents=True, exist_ok=True)
     venv = _build_env(env_id, env_kwargs, hp, run["num_envs"])
     threads = torch.get_num_threads()
@@ -455,7 +519,12 @@ def _write_outputs(
     if normalizer is not None:
         vecnormalize_path = out_dir / f"{model_path.stem}{VECNORMALIZE_SUFFIX}"
         write_bytes_atomic(vecnormalize_path, pickle.dumps(normalizer))
-    save_policy(model, normalizer, out_dir)
+    if algo in SBX_ALGORITHMS:
+        from pkm_gym.controllers.sbx_training import export_policy, sbx_record
+
+        export_policy(model, normalizer, out_dir)
+    else:
+        save_policy(model, normalizer, out_dir)
     csv_path, png_path = out_dir / "learning_curve.csv", out_dir / "learning_curve.png"
     write_bytes_atomic(csv_path, _curve_csv(rows))
     write_bytes_atomic(png_path, _curve_png(rows, f"{algo.upper()} on {env_id} {env_kwargs}"))
@@ -483,6 +552,8 @@ def _write_outputs(
         "versions": _versions(),
         "machine": machine,
     }
+    if algo in SBX_ALGORITHMS:
+        record = sbx_record(record, model, _run_hyperparameters(run))
     metadata_path = out_dir / "training.json"
     write_bytes_atomic(metadata_path, (json.dumps(record, indent=2) + "\n").encode())
     return TrainResult(

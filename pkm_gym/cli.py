@@ -135,6 +135,13 @@ def _env_kwargs_text(text: str) -> str:
     return text
 
 
+def _json_object(text: str) -> dict:
+    """``text`` parsed, once it is a JSON object."""
+    from pkm_gym.nesting import loads_json
+
+    return loads_json(_env_kwargs_text(text), "the JSON") if text else {}
+
+
 def _no_file_above(path: Path) -> Path:
     """``path``, once no file stands where one of its folders would be."""
     for folder in path.parents:
@@ -586,14 +593,17 @@ def _train(args: argparse.Namespace) -> int:
 
 def _train_locked(args: argparse.Namespace, suite: Suite) -> int:
     """``train`` once its folder is held: the algorithm's trainer."""
+    if args.algo in ("dagger", "bc", "jacobian") and (args.hp is not None or args.utd is not None):
+        raise ValueError(f"--hp and --utd go with sac, ppo and sbx-*, not --algo {args.algo}")
     if args.algo in ("dagger", "bc"):
         return _imitate(args, suite.env_id, suite.env_kwargs)
     if args.algo == "jacobian":
         return _teach_jacobian(args, suite.env_id, suite.env_kwargs)
-    if args.algo.startswith("sbx-"):
-        return _train_sbx(args, suite.env_id, suite.env_kwargs)
-    from pkm_gym.controllers.training import train
+    from pkm_gym.controllers.training import train, utd_overrides
 
+    overrides = dict(args.hp or {})
+    if args.utd is not None:
+        overrides |= utd_overrides(args.algo, args.utd, args.num_envs, overrides)
     result = train(
         args.algo,
         suite.env_id,
@@ -603,6 +613,7 @@ def _train_locked(args: argparse.Namespace, suite: Suite) -> int:
         seed=args.seed,
         max_wall_s=args.max_wall_s,
         progress=not args.quiet,
+        overrides=overrides,
         num_envs=args.num_envs,
         command="pkm-gym " + shlex.join(sys.argv[1:]),
         checkpoint_every=args.checkpoint_every,
@@ -640,6 +651,7 @@ def _train_from_dataset(args: argparse.Namespace) -> int:
         )
     options = {"--env": args.env, "--env-kwargs": args.env_kwargs, "--num-envs": args.num_envs}
     options |= {"--resume": args.resume, "--max-wall-s": args.max_wall_s}
+    options |= {"--hp": args.hp, "--utd": args.utd}
     given = [option for option, value in options.items() if value not in (None, "")]
     if given:
         raise ValueError(f"{given[0]} does not go with --dataset: the dataset names its env")
@@ -705,6 +717,10 @@ def _resume_training(args: argparse.Namespace) -> int:
         raise ValueError("--resume continues the run in its own folder: leave out --out")
     if args.force:
         raise ValueError("--resume keeps the run it continues: leave out --force")
+    if args.hp is not None or args.utd is not None:
+        raise ValueError(
+            "--resume trains with the run's own hyperparameters: leave out --hp and --utd"
+        )
     if not folder.is_dir():
         raise ValueError(f"--resume {folder}: no such folder")
     with run_lock(folder, TRAIN_LOCK, "pkm-gym train"):
@@ -735,26 +751,6 @@ def _resume_training(args: argparse.Namespace) -> int:
             checkpoint_every=args.checkpoint_every,
         )
     return _trained(result)
-
-
-def _train_sbx(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
-    """SAC, TQC or CrossQ from sbx (controllers/sbx_training.py); no checkpoints."""
-    from pkm_gym.controllers.sbx_training import train_sbx
-
-    result = train_sbx(
-        args.algo,
-        env_id,
-        env_kwargs,
-        args.steps,
-        args.out,
-        seed=args.seed,
-        max_wall_s=args.max_wall_s,
-        progress=not args.quiet,
-        num_envs=args.num_envs,
-        command="pkm-gym " + shlex.join(sys.argv[1:]),
-    )
-    print(json.dumps(_train_summary(result), indent=2))
-    return 0
 
 
 def _teach_jacobian(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
@@ -1168,6 +1164,22 @@ def build_parser() -> argparse.ArgumentParser:
         type=_at_least_one,
         default=None,
         help="arms of the native vector env stepped together (default 1: one env)",
+    )
+    train.add_argument(
+        "--hp",
+        type=_json_object,
+        default=None,
+        metavar="JSON",
+        help="sac, ppo, sbx-*: hyperparameters replacing the table's in rl_hyperparams.toml, "
+        "as a JSON object (tables merged key by key), e.g. '{\"learning_rate\": 3e-4}'",
+    )
+    train.add_argument(
+        "--utd",
+        type=_positive,
+        default=None,
+        metavar="RATIO",
+        help="sac, sbx-*: gradient steps per env step (the update-to-data ratio; with N "
+        "arms, N * RATIO updates a step must be whole); default: the table's",
     )
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_force_argument(train)

@@ -1,6 +1,7 @@
 """A training run stopped by a signal and resumed from its checkpoint ends where an
 unbroken run of the same options ends: the same env steps, learning curve, weights,
-normaliser and actions (PPO and SAC with HER, one env or native vector arms). Resuming
+normaliser and actions (PPO and SAC with HER, one env or native vector arms; sbx's SAC,
+TQC and CrossQ on vector arms). Resuming
 unpickles nothing; a folder without a checkpoint, a checkpoint that fails its sha256, a
 complete run and options that contradict the checkpoint are refused in one line."""
 
@@ -43,9 +44,15 @@ RUNS = {
     "sac-1": ("sac", 1, 300, {"learning_starts": 100}),
     "ppo-4": ("ppo", 4, 768, {"n_steps": 64, "batch_size": 64}),
     "sac-4": ("sac", 4, 600, {"learning_starts": 240}),
+    "sbx-sac-4": ("sbx-sac", 4, 600, {"learning_starts": 200}),
+    "sbx-tqc-4": ("sbx-tqc", 4, 600, {"learning_starts": 200}),
+    "sbx-crossq-4": ("sbx-crossq", 4, 600, {"learning_starts": 200}),
 }
 EVERY = 100  # env steps between checkpoints in these runs
 STOP_AT = 150  # the interrupted runs get SIGINT at the first step at or after this
+#: sbx's runs are stopped once their networks have learned (their JAX state, which a
+#: fresh model of the same seed would not have, is then what the resume must restore).
+SBX_STOP_AT = 400
 
 
 class _Interrupt(BaseCallback):
@@ -97,11 +104,14 @@ def _actions(folder) -> np.ndarray:
     [name if "-1" in name else pytest.param(name, marks=pytest.mark.slow) for name in sorted(RUNS)],
 )
 def test_a_resumed_run_ends_as_an_unbroken_one(name, tmp_path, monkeypatch) -> None:
-    _, arms, steps, _ = RUNS[name]
+    algo, arms, steps, _ = RUNS[name]
+    if algo.startswith("sbx-"):
+        pytest.importorskip("sbx")
     unbroken = _run(name, tmp_path / "unbroken")
-    stopped = _run(name, tmp_path / "broken", callbacks=[_Interrupt(STOP_AT)])
+    stop_at = SBX_STOP_AT if algo.startswith("sbx-") else STOP_AT
+    stopped = _run(name, tmp_path / "broken", callbacks=[_Interrupt(stop_at)])
     assert stopped.stopped_by == signal.SIGINT
-    assert STOP_AT <= stopped.steps_done < unbroken.steps_done
+    assert stop_at <= stopped.steps_done < unbroken.steps_done
     assert read_record(tmp_path / "broken")["steps_done"] == stopped.steps_done
     with monkeypatch.context() as patch:
         no_unpickling(patch)
@@ -171,6 +181,8 @@ def test_the_cli_refuses_options_that_contradict_the_checkpoint(tmp_path, capsys
         (["--num-envs", "2"], "--num-envs 2"),
         (["--out", str(tmp_path / "other")], "leave out --out"),
         (["--force"], "leave out --force"),
+        (["--hp", '{"batch_size": 64}'], "leave out --hp and --utd"),
+        (["--utd", "2"], "leave out --hp and --utd"),
     ]
     for extra, words in cases:
         assert words in _cli_error(["train", "--resume", folder, "--quiet", *extra], capsys)

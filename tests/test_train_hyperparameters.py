@@ -1,0 +1,76 @@
+"""``pkm-gym train --hp JSON --utd RATIO``: hyperparameters replacing the table's for one
+run, refused by name when the algorithm has no such argument, and the update-to-data
+ratio turned into whole gradient steps (a run's record states the ratio it trained at
+and the gradient steps it took)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from pkm_gym.controllers.training import train, utd_overrides  # noqa: E402
+
+from pkm_gym import cli  # noqa: E402
+
+ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
+ENV_KWARGS = {"n_joints": 3, "max_episode_steps": 50}
+
+
+def test_a_ratio_becomes_whole_gradient_steps_per_update() -> None:
+    assert utd_overrides("sac", 1.0, 1, {}) == {"gradient_steps": 1}
+    assert utd_overrides("sac", 0.25, 32, {}) == {"gradient_steps": 8}
+    assert utd_overrides("sac", 2.0, 4, {"train_freq": 3}) == {"gradient_steps": 24}
+    with pytest.raises(ValueError, match="must be a whole number"):
+        utd_overrides("sac", 0.3, 4, {})
+    with pytest.raises(ValueError, match="must be a whole number"):
+        utd_overrides("sac", 0.5, 1, {})  # half a gradient step per update
+    with pytest.raises(ValueError, match="not 'ppo'"):
+        utd_overrides("ppo", 1.0, 1, {})
+
+
+def test_an_unknown_hyperparameter_is_refused_by_name(tmp_path) -> None:
+    with pytest.raises(ValueError, match="unknown hyperparameter 'learnin_rate' for sac"):
+        train("sac", ENV_ID, ENV_KWARGS, 10, tmp_path, overrides={"learnin_rate": 1e-3})
+    assert not any(tmp_path.iterdir())  # refused before anything is built or written
+
+
+def _cli_error(argv, capsys) -> str:
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(argv)
+    assert stopped.value.code == 2
+    return capsys.readouterr().err
+
+
+def test_the_cli_refuses_bad_hyperparameters_in_one_line(tmp_path, capsys) -> None:
+    base = ["train", "--env", ENV_ID, "--steps", "10", "--out", str(tmp_path / "run")]
+    cases = [
+        (["--algo", "sac", "--hp", "[1]"], "must be a JSON object"),
+        (["--algo", "sac", "--hp", '{"batch_siz": 8}'], "unknown hyperparameter 'batch_siz'"),
+        (["--algo", "sac", "--utd", "0"], "must be a finite number > 0"),
+        (["--algo", "ppo", "--utd", "1"], "not 'ppo'"),
+        (["--algo", "dagger", "--hp", "{}"], "not --algo dagger"),
+        (["--algo", "sac", "--num-envs", "4", "--utd", "0.1"], "must be a whole number"),
+    ]
+    for extra, words in cases:
+        first = _cli_error([*base, *extra, "--quiet"], capsys).splitlines()[0]
+        assert first.startswith("pkm-gym train: error: ") and words in first, first
+
+
+@pytest.mark.slow
+def test_a_run_trains_at_the_ratio_it_was_given(tmp_path, capsys) -> None:
+    pytest.importorskip("sbx")
+    out = tmp_path / "run"
+    argv = ["train", "--algo", "sbx-sac", "--env", ENV_ID, "--env-kwargs", json.dumps(ENV_KWARGS)]
+    argv += ["--steps", "400", "--num-envs", "4", "--utd", "0.25", "--out", str(out)]
+    argv += ["--hp", '{"learning_starts": 200, "policy_kwargs": {"net_arch": [32, 32]}}']
+    assert cli.main([*argv, "--quiet"]) == 0
+    record = json.loads((out / "training.json").read_text())
+    assert record["update_to_data"] == 0.25
+    assert record["hyperparameters"]["gradient_steps"] == 1
+    assert record["hyperparameters"]["policy_kwargs"]["net_arch"] == [32, 32]
+    assert record["hyperparameters"]["batch_size"] == 256  # the table's, kept
+    # 200 env steps of 4 arms after learning starts: 50 updates of one gradient step.
+    assert record["gradient_steps_done"] == (400 - 200) // 4
