@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from pkm_gym.benchmarks.records import final_px, read_records
 from pkm_gym.benchmarks.statistics import wilson_interval
 
@@ -154,7 +155,7 @@ def holding_rates(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Fractions of ``records`` whose final RMS error is within each of ``THRESHOLDS_PX``,
     with 95 % Wilson intervals, and the median final error (px)."""
     finals = sorted(final_px(record) for record in records)
-    row: dict[str, Any] = {"tasks": len(finals), "median_px": finals[len(finals) // 2]}
+    row: dict[str, Any] = {"tasks": len(finals), "median_px": f"{np.median(finals):.2f}"}
     for threshold in THRESHOLDS_PX:
         hits = sum(value <= threshold for value in finals)
         low, high = wilson_interval(hits, len(finals))
