@@ -1,7 +1,7 @@
 """Controllers that act on pkm-gym environments: the report's PKM controller, classic
 visual-servoing baselines and learned-policy adapters share one interface here."""
 
-from pkm_gym.controllers.base import Controller
-from pkm_gym.controllers.registry import CONTROLLERS, make, parameters
+from .base import Controller
+from .registry import CONTROLLERS, make, parameters
 
 __all__ = ["CONTROLLERS", "Controller", "make", "parameters"]

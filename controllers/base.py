@@ -11,12 +11,13 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.controllers.exploration import Exploration
-from pkm_gym.controllers.joint_limits import step_within_limits
-from pkm_gym.controllers.step_laws import gauss_newton_step
 
 from pkm_gym.envs.observation_codec import measurement_from
 from pkm_gym.measurement import Measurement, ServoSpec
+
+from .exploration import Exploration
+from .joint_limits import step_within_limits
+from .step_laws import gauss_newton_step
 
 
 def fit_to_step(dq: np.ndarray, max_step: float) -> np.ndarray:

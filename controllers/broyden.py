@@ -8,12 +8,13 @@ from functools import partial
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.controllers.base import Controller
-from pkm_gym.controllers.exploration import Exploration
-from pkm_gym.controllers.step_laws import gauss_newton_step
-from pkm_gym.controllers.visibility import HiddenFeatures, common_rows
 
 from pkm_gym.measurement import Measurement, ServoSpec
+
+from .base import Controller
+from .exploration import Exploration
+from .step_laws import gauss_newton_step
+from .visibility import HiddenFeatures, common_rows
 
 
 def broyden_update(

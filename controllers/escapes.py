@@ -11,8 +11,9 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from pkm_gym.controllers.joint_limits import pushing_out, step_within_limits
-from pkm_gym.controllers.view_keeping import border_distance
+
+from .joint_limits import pushing_out, step_within_limits
+from .view_keeping import border_distance
 
 #: ``law(J, e)``: a joint step (rad) for Jacobian J (px/rad) and image error e (px).
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]

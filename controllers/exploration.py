@@ -4,8 +4,9 @@ turn by a known displacement, measure the feature change, and return."""
 from __future__ import annotations
 
 import numpy as np
-from pkm_gym.controllers.view_keeping import border_distance
-from pkm_gym.controllers.visibility import common_rows
+
+from .view_keeping import border_distance
+from .visibility import common_rows
 
 
 class Exploration:

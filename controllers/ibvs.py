@@ -7,11 +7,12 @@ from functools import partial
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.controllers.base import Controller
-from pkm_gym.controllers.step_laws import gauss_newton_step
-from pkm_gym.controllers.visibility import HiddenFeatures
 
 from pkm_gym.measurement import Measurement, ServoSpec
+
+from .base import Controller
+from .step_laws import gauss_newton_step
+from .visibility import HiddenFeatures
 
 
 def privileged_entry(m: Measurement, key: str, controller: str) -> np.ndarray:

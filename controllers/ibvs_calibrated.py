@@ -11,11 +11,12 @@ import copy
 import gymnasium as gym
 import mujoco
 import numpy as np
-from pkm_gym.controllers.ibvs import IBVSExactController
 
 from pkm_gym.envs.camera_pose import CameraPose
 from pkm_gym.measurement import Measurement
 from pkm_gym.sensor import Sensor
+
+from .ibvs import IBVSExactController
 
 
 class CalibratedModel:

@@ -23,13 +23,14 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.controllers.ibvs import IBVSExactController
-from pkm_gym.controllers.shipped_models import resolve_model
-from pkm_gym.controllers.training_env import TRAINING_FILE, check_training_env
 
 from pkm_gym.atomic_files import write_bytes_atomic, write_text_atomic
 from pkm_gym.measurement import Measurement
 from pkm_gym.nesting import loads_json
+
+from .ibvs import IBVSExactController
+from .models.shipped_models import resolve_model
+from .models.training_env import TRAINING_FILE, check_training_env
 
 DESCRIPTION_FILE = "jacobian.json"
 WEIGHTS_FILE = "jacobian.npz"

@@ -18,15 +18,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from pkm_gym.controllers.base import Controller
-from pkm_gym.controllers.policy_files import (
-    DESCRIPTION_FILE,
-    ObservationNormalizer,
-    load_normalizer,
-    load_policy,
-)
-from pkm_gym.controllers.shipped_models import resolve_model
-from pkm_gym.controllers.training_env import TRAINING_FILE, check_training_env
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
@@ -39,6 +30,16 @@ from stable_baselines3.td3.policies import TD3Policy
 from pkm_gym.envs.observation_codec import observation_from
 from pkm_gym.envs.spaces import ERROR_BOUND, error_observation
 from pkm_gym.measurement import Measurement
+
+from .base import Controller
+from .models.policy_files import (
+    DESCRIPTION_FILE,
+    ObservationNormalizer,
+    load_normalizer,
+    load_policy,
+)
+from .models.shipped_models import resolve_model
+from .models.training_env import TRAINING_FILE, check_training_env
 
 #: SB3's model file in a folder that ``pkm-gym train --out`` wrote.
 ZIP_FILE = "model.zip"

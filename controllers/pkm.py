@@ -9,22 +9,23 @@ from functools import partial
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.controllers.base import Controller, fit_to_step
-from pkm_gym.controllers.escapes import LimitSweep
-from pkm_gym.controllers.exploration import Exploration
-from pkm_gym.controllers.joint_limits import pushing_out
-from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
-from pkm_gym.controllers.stall import StallWatch
-from pkm_gym.controllers.step_laws import (
+
+from pkm_gym.measurement import Measurement, ServoSpec
+
+from .base import Controller, fit_to_step
+from .escapes import LimitSweep
+from .exploration import Exploration
+from .joint_limits import pushing_out
+from .kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
+from .stall import StallWatch
+from .step_laws import (
     boxed_gauss_newton_step,
     boxed_step,
     gauss_newton_step,
     gradient_step,
     split_step,
 )
-from pkm_gym.controllers.view_keeping import border_distance
-
-from pkm_gym.measurement import Measurement, ServoSpec
+from .view_keeping import border_distance
 
 LAWS = ("gauss-newton", "gradient")
 BORDER_PX = 20.0  # px: how near the image border a box step may bring a point

@@ -13,15 +13,16 @@ import typing
 from typing import Any
 
 import gymnasium as gym
-from pkm_gym.controllers.base import Controller
-from pkm_gym.controllers.broyden import BroydenController
-from pkm_gym.controllers.extras import require_extra
-from pkm_gym.controllers.ibvs import IBVSExactController, IBVSGoalController
-from pkm_gym.controllers.ibvs_calibrated import IBVSCalibratedController
-from pkm_gym.controllers.jacobian_net import LearnedJacobianController
-from pkm_gym.controllers.pkm import PKMController
 
+from pkm_gym.extras import require_extra
 from pkm_gym.measurement import ServoSpec
+
+from .base import Controller
+from .broyden import BroydenController
+from .ibvs import IBVSExactController, IBVSGoalController
+from .ibvs_calibrated import IBVSCalibratedController
+from .jacobian_net import LearnedJacobianController
+from .pkm import PKMController
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
@@ -129,7 +130,7 @@ def make(name: str, spec_or_env: ServoSpec | gym.Env, **params: Any) -> Controll
     params = {**given, **params}
     if name.startswith(SB3_PREFIX):
         require_extra("rl", f"controller {name!r}")
-        from pkm_gym.controllers.learned import SB3Policy
+        from .learned import SB3Policy
 
         _check_known("sb3", params, ["deterministic", "trust"])
         _check_values(name, SB3Policy, params)
