@@ -16,8 +16,8 @@ import pkm_gym  # noqa: F401  (sets the headless GL default before mujoco loads)
 from pkm_gym.robots import ROBOTS
 
 if TYPE_CHECKING:
-    from pkm_gym.benchmarks.suites import Suite
-    from pkm_gym.controllers.training import TrainResult
+    from pkm_gym.benchmarks.harness.suites import Suite
+    from pkm_gym.controllers.learning.training import TrainResult
 
 CAMERAS = ("eye_to_hand", "eye_in_hand", "fixed_cam", "wrist_cam")  # the MJCF names too
 #: The help of a video's ``--fps``: the rate without it, and that a rate given wins. The
@@ -111,7 +111,7 @@ def _non_negative(text: str) -> float:
 
 def _seed_text(text: str) -> str:
     """``text`` as given, once it parses as seeds (``suites.parse_seeds``)."""
-    from pkm_gym.benchmarks.suites import parse_seeds
+    from pkm_gym.benchmarks.harness.suites import parse_seeds
 
     try:
         parse_seeds(text)
@@ -223,7 +223,7 @@ DEFAULT_CONTROLLERS = "pkm,pkm[law=gradient],broyden,ibvs-exact,ibvs-goal"
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from pkm_gym.benchmarks.demo import describe, run_demo
+    from pkm_gym.benchmarks.media.demo import describe, run_demo
 
     _claim_output(args.out, "--out", args.force, folder=True)
     record = run_demo(args.out, args.seed, args.gif, fps=args.fps)
@@ -236,9 +236,9 @@ def _suites(args: argparse.Namespace, resume: Path | None) -> list:
     ``--controllers`` replacing each suite's common controllers."""
     from dataclasses import replace
 
-    from pkm_gym.benchmarks.episode import split_controller_list
-    from pkm_gym.benchmarks.run_folder import run_suites
-    from pkm_gym.benchmarks.suites import ad_hoc_suite, get_suite
+    from pkm_gym.benchmarks.harness.episode import split_controller_list
+    from pkm_gym.benchmarks.harness.run_folder import run_suites
+    from pkm_gym.benchmarks.harness.suites import ad_hoc_suite, get_suite
 
     if args.suite is not None and args.env is not None:
         raise ValueError("give either --suite NAME or --env ID (with --seeds), not both")
@@ -262,9 +262,9 @@ def _suites(args: argparse.Namespace, resume: Path | None) -> list:
 
 
 def _servo(args: argparse.Namespace) -> int:
-    from pkm_gym.benchmarks.report import summarise
-    from pkm_gym.benchmarks.suites import ad_hoc_suite
-    from pkm_gym.hardware.session import dry_run_arm, simulated_session
+    from pkm_gym.benchmarks.analysis.report import summarise
+    from pkm_gym.benchmarks.harness.suites import ad_hoc_suite
+    from pkm_gym.benchmarks.servo.session import dry_run_arm, simulated_session
 
     if (args.camera is None) == (args.env is None):
         raise ValueError("give --camera (a real camera with a dry-run arm) or --env (simulated)")
@@ -300,7 +300,7 @@ def _servo(args: argparse.Namespace) -> int:
 def _camera_episode(args: argparse.Namespace, arm: Any) -> dict[str, Any]:
     """``servo --camera``'s one episode on ``arm`` (``hardware.session.camera_session``
     with the command's options); its record."""
-    from pkm_gym.hardware.session import camera_session
+    from pkm_gym.benchmarks.servo.session import camera_session
 
     return camera_session(
         args.controller,
@@ -358,9 +358,9 @@ def _replay(args: argparse.Namespace) -> int:
     """Replay each record and check its outcome fields: status 1 when an action of an
     episode's own controller differs, an outcome field contradicts its log, or an
     episode cannot be replayed (unless ``--allow-skip``)."""
-    from pkm_gym.benchmarks.episode import parse_controller
+    from pkm_gym.benchmarks.harness.episode import parse_controller
+    from pkm_gym.benchmarks.harness.replay import replay_records
     from pkm_gym.benchmarks.records import EPISODES, read_records
-    from pkm_gym.benchmarks.replay import replay_records
 
     path = args.episodes / EPISODES if args.episodes.is_dir() else args.episodes
     if not path.is_file():
@@ -408,7 +408,7 @@ def _trusting(suite: Suite) -> Suite:
     """``suite`` with its stable-baselines3 models given by path allowed to unpickle."""
     from dataclasses import replace
 
-    from pkm_gym.benchmarks.episode import trusted
+    from pkm_gym.benchmarks.harness.episode import trusted
 
     return replace(
         suite,
@@ -431,9 +431,9 @@ def _bench(args: argparse.Namespace) -> int:
     import os
     import signal
 
-    from pkm_gym.benchmarks.local_pool import start_fork_server
-    from pkm_gym.benchmarks.preferences import load_preferences
-    from pkm_gym.benchmarks.run_folder import holds_run
+    from pkm_gym.benchmarks.harness.local_pool import start_fork_server
+    from pkm_gym.benchmarks.harness.preferences import load_preferences
+    from pkm_gym.benchmarks.harness.run_folder import holds_run
 
     _skip_exit_collection()
     if args.rerun is not None:
@@ -445,8 +445,8 @@ def _bench(args: argparse.Namespace) -> int:
     backend = args.backend or preferences.backend or "local"
     if backend == "local" and (args.workers or preferences.workers or os.cpu_count() or 1) > 1:
         start_fork_server()  # the workers' imports, beside this process's own below
-    from pkm_gym.benchmarks.harness import BACKENDS
-    from pkm_gym.benchmarks.session import bench
+    from pkm_gym.benchmarks.harness.harness import BACKENDS
+    from pkm_gym.benchmarks.harness.session import bench
 
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
@@ -454,7 +454,7 @@ def _bench(args: argparse.Namespace) -> int:
     if address is not None and backend != "ray":
         raise ValueError("--address goes with --backend ray")
     if backend == "ray":
-        from pkm_gym.benchmarks.ray_backend import import_ray
+        from pkm_gym.benchmarks.harness.ray_backend import import_ray
 
         import_ray()
     suites = _without_missing_policies(_suites(args, folder if resume else None))
@@ -495,7 +495,7 @@ def _bench(args: argparse.Namespace) -> int:
 def _claim_rerun(path: Path, force: bool, command: str) -> None:
     """A Rerun recording to write at ``path``: the rerun extra installed, a ``.rrd``
     name, the output rule of every command (``_claim_output``)."""
-    from pkm_gym.controllers.extras import require_extra
+    from pkm_gym.extras import require_extra
 
     require_extra("rerun", command)
     if path.suffix != ".rrd":
@@ -504,8 +504,8 @@ def _claim_rerun(path: Path, force: bool, command: str) -> None:
 
 
 def _report(args: argparse.Namespace) -> int:
+    from pkm_gym.benchmarks.analysis.report import write_report
     from pkm_gym.benchmarks.records import EPISODES, read_records
-    from pkm_gym.benchmarks.report import write_report
 
     _skip_exit_collection()
     path = args.folder / EPISODES
@@ -524,7 +524,11 @@ def _train_summary(result: TrainResult) -> dict[str, Any]:
     """``train``'s ``TrainResult`` as JSON values (paths as text, numbers as numbers),
     with the controller that runs the policy and the files it loads (``sb3:FOLDER``
     reads those, never the pickle-based model.zip)."""
-    from pkm_gym.controllers.policy_files import DESCRIPTION_FILE, NORMALIZER_FILE, WEIGHTS_FILE
+    from pkm_gym.controllers.models.policy_files import (
+        DESCRIPTION_FILE,
+        NORMALIZER_FILE,
+        WEIGHTS_FILE,
+    )
 
     summary = {
         key: str(value) if isinstance(value, Path) else value for key, value in vars(result).items()
@@ -567,9 +571,9 @@ RESUMED_OPTIONS = (
 
 
 def _train(args: argparse.Namespace) -> int:
-    from pkm_gym.benchmarks.run_folder import run_lock
-    from pkm_gym.benchmarks.suites import ad_hoc_suite
-    from pkm_gym.controllers.checkpoints import has_checkpoint
+    from pkm_gym.benchmarks.harness.run_folder import run_lock
+    from pkm_gym.benchmarks.harness.suites import ad_hoc_suite
+    from pkm_gym.controllers.learning.state.checkpoints import has_checkpoint
 
     if args.dataset is not None:
         return _train_from_dataset(args)
@@ -599,7 +603,7 @@ def _train_locked(args: argparse.Namespace, suite: Suite) -> int:
         return _imitate(args, suite.env_id, suite.env_kwargs)
     if args.algo == "jacobian":
         return _teach_jacobian(args, suite.env_id, suite.env_kwargs)
-    from pkm_gym.controllers.training import train, utd_overrides
+    from pkm_gym.controllers.learning.training import train, utd_overrides
 
     overrides = dict(args.hp or {})
     if args.utd is not None:
@@ -640,9 +644,9 @@ def _trained(result: TrainResult) -> int:
 
 def _train_from_dataset(args: argparse.Namespace) -> int:
     """``train --algo bc --dataset NAME``: behaviour cloning from a Minari dataset of
-    ``pkm-gym dataset`` (controllers/offline.py), ``--steps`` minibatches."""
-    from pkm_gym.benchmarks.run_folder import run_lock
-    from pkm_gym.controllers.offline import clone_dataset
+    ``pkm-gym dataset`` (controllers/learning/offline.py), ``--steps`` minibatches."""
+    from pkm_gym.benchmarks.harness.run_folder import run_lock
+    from pkm_gym.controllers.learning.offline import clone_dataset
 
     if args.algo != "bc":
         raise ValueError(
@@ -668,12 +672,12 @@ def _train_from_dataset(args: argparse.Namespace) -> int:
 
 def _dataset(args: argparse.Namespace) -> int:
     """``dataset``: a controller's episodes on one suite as a Minari dataset
-    (benchmarks/dataset.py)."""
+    (benchmarks/learning/dataset.py)."""
     import signal
 
-    from pkm_gym.benchmarks.dataset import pick_suite, write_dataset
-    from pkm_gym.benchmarks.suites import ad_hoc_suite, get_suite
-    from pkm_gym.controllers.datasets import datasets_root
+    from pkm_gym.benchmarks.harness.suites import ad_hoc_suite, get_suite
+    from pkm_gym.benchmarks.learning.dataset import pick_suite, write_dataset
+    from pkm_gym.controllers.learning.datasets import datasets_root
 
     if (args.suite is None) == (args.env is None):
         raise ValueError("give --suite NAME (a suite file) or --env ID (with --seeds)")
@@ -708,9 +712,9 @@ def _dataset(args: argparse.Namespace) -> int:
 def _resume_training(args: argparse.Namespace) -> int:
     """``train --resume DIR``: the run in DIR from its checkpoint, with its own options;
     those given again must be the checkpoint's."""
-    from pkm_gym.benchmarks.run_folder import run_lock
-    from pkm_gym.controllers.checkpoints import read_record
-    from pkm_gym.controllers.training import TRAINER, resume
+    from pkm_gym.benchmarks.harness.run_folder import run_lock
+    from pkm_gym.controllers.learning.state.checkpoints import read_record
+    from pkm_gym.controllers.learning.training import TRAINER, resume
 
     folder = args.resume
     if args.out is not None and args.out.resolve() != folder.resolve():
@@ -754,9 +758,9 @@ def _resume_training(args: argparse.Namespace) -> int:
 
 
 def _teach_jacobian(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
-    """A learned Jacobian (controllers/jacobian_training.py) from ``--steps`` random moves
+    """A learned Jacobian (controllers/learning/jacobian_training.py) from ``--steps`` random moves
     of ``--num-envs`` arms (default 1024)."""
-    from pkm_gym.controllers.jacobian_training import JacobianConfig, teach_jacobian
+    from pkm_gym.controllers.learning.jacobian_training import JacobianConfig, teach_jacobian
 
     arms = args.num_envs if args.num_envs > 1 else JacobianConfig.arms
     config = JacobianConfig(moves=args.steps, arms=arms)
@@ -777,7 +781,7 @@ def _teach_jacobian(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> 
 def _resume_jacobian(args: argparse.Namespace, folder: Path, run: dict[str, Any]) -> int:
     """``train --resume DIR`` of a learned Jacobian: its moves collected again, then the
     fit from its checkpoint to its last epoch."""
-    from pkm_gym.controllers.jacobian_training import resume_jacobian
+    from pkm_gym.controllers.learning.jacobian_training import resume_jacobian
 
     moves = run["config"]["moves"]
     if args.steps is not None and args.steps != moves:
@@ -818,7 +822,7 @@ def _boundary_run_done(
 
 def _imitate(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
     """DAgger (or BC: beta 1 throughout) from pkm, ``--steps`` env steps of collection."""
-    from pkm_gym.controllers.imitation import DaggerConfig, imitate
+    from pkm_gym.controllers.learning.imitation import DaggerConfig, imitate
 
     arms = args.num_envs if args.num_envs > 1 else DaggerConfig.arms
     iterations = max(1, args.steps // (arms * DaggerConfig.horizon))
@@ -841,7 +845,7 @@ def _imitate(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
 def _resume_imitation(args: argparse.Namespace, folder: Path, run: dict[str, Any]) -> int:
     """``train --resume DIR`` of DAgger or BC: on from its checkpoint to its iterations,
     or to those of a new ``--steps`` (env steps of ``arms * horizon`` an iteration)."""
-    from pkm_gym.controllers.imitation import resume_imitation
+    from pkm_gym.controllers.learning.imitation import resume_imitation
 
     config = run["config"]
     iterations = None
@@ -858,9 +862,9 @@ def _resume_imitation(args: argparse.Namespace, folder: Path, run: dict[str, Any
 
 
 def _video(args: argparse.Namespace) -> int:
-    from pkm_gym.benchmarks.episode import trusted
-    from pkm_gym.benchmarks.suites import ad_hoc_suite
-    from pkm_gym.benchmarks.video_episode import pose_text, record_video
+    from pkm_gym.benchmarks.harness.episode import trusted
+    from pkm_gym.benchmarks.harness.suites import ad_hoc_suite
+    from pkm_gym.benchmarks.media.video_episode import pose_text, record_video
 
     suite = ad_hoc_suite(args.env, args.env_kwargs or "", str(args.seed))
     spec = trusted(args.controller) if args.trust_model else args.controller
@@ -880,7 +884,7 @@ def _video(args: argparse.Namespace) -> int:
 
 
 def _perf(args: argparse.Namespace) -> int:
-    from pkm_gym.benchmarks.perf import run_perf, table
+    from pkm_gym.benchmarks.checks.perf import run_perf, table
 
     _claim_output(args.out, "--out", args.force, folder=False)
     result = run_perf(
@@ -892,7 +896,7 @@ def _perf(args: argparse.Namespace) -> int:
 
 
 def _goal_image(args: argparse.Namespace) -> int:
-    from pkm_gym.benchmarks.suites import ad_hoc_suite
+    from pkm_gym.benchmarks.harness.suites import ad_hoc_suite
     from pkm_gym.hardware.simulated import write_task_frames
 
     files = [("--out", args.out)] + ([("--start", args.start)] if args.start else [])
@@ -923,7 +927,7 @@ def _goal_image(args: argparse.Namespace) -> int:
 
 
 def _figures(args: argparse.Namespace) -> int:
-    from pkm_gym.benchmarks.figures import make_figures
+    from pkm_gym.benchmarks.figures.reproduce import make_figures
 
     _claim_output(args.out, "--out", args.force, folder=True)
     checks = make_figures(args.out, quick=args.quick)
@@ -1423,7 +1427,7 @@ def _check_env(args: argparse.Namespace) -> None:
         return
     import gymnasium as gym
 
-    from pkm_gym.benchmarks.suites import check_env_id
+    from pkm_gym.benchmarks.harness.suites import check_env_id
 
     check_env_id(args.env)
     try:
@@ -1441,7 +1445,7 @@ def _without_missing_policies(suites: list) -> list:
     with ``--controllers`` still fail, naming the extra."""
     from dataclasses import replace
 
-    from pkm_gym.controllers.extras import EXTRAS, has_extra
+    from pkm_gym.extras import EXTRAS, has_extra
 
     if has_extra("rl"):
         return suites
@@ -1461,7 +1465,7 @@ def _without_missing_policies(suites: list) -> list:
 
 def _named_extra(error: Exception) -> Exception:
     """A ModuleNotFoundError of an optional extra's module as the extra to install."""
-    from pkm_gym.controllers.extras import EXTRAS, MissingExtraError, extra_of
+    from pkm_gym.extras import EXTRAS, MissingExtraError, extra_of
 
     if isinstance(error, ModuleNotFoundError) and error.name and extra_of(error.name):
         name = extra_of(error.name)

@@ -17,7 +17,7 @@ the margin of its bound grazes a geom (or ends within the margin of the clearanc
 is reported ``unsure`` rather than decided. Elsewhere the numpy verdict equals MuJoCo's
 whatever the rounding of either (both are within about 1e-15 m of each other), so a
 caller that casts mj_ray for the unsure rays alone gets MuJoCo's answer exactly
-(``benchmarks/line_of_sight_check.py`` counts disagreements and unsure rays).
+(``benchmarks/checks/line_of_sight.py`` counts disagreements and unsure rays).
 """
 
 from __future__ import annotations

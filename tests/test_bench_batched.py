@@ -9,10 +9,10 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from pkm_gym.benchmarks.batched import batchable, run_batched  # noqa: E402
-from pkm_gym.benchmarks.jobs import JobRunner  # noqa: E402
+from pkm_gym.benchmarks.harness.batched import batchable, run_batched  # noqa: E402
+from pkm_gym.benchmarks.harness.jobs import JobRunner  # noqa: E402
+from pkm_gym.benchmarks.harness.suites import Suite  # noqa: E402
 from pkm_gym.benchmarks.records import TIMING_FIELDS  # noqa: E402
-from pkm_gym.benchmarks.suites import Suite  # noqa: E402
 
 SPEC = "sb3:puma560_eye_to_hand_3j_sac"
 SUITE = Suite(

@@ -7,8 +7,8 @@ from __future__ import annotations
 import json
 
 import pytest
-from pkm_gym.benchmarks.records import EPISODES, read_records
 
+from pkm_gym.benchmarks.records import EPISODES, read_records
 from pkm_gym.cli import main
 
 TINY = [
@@ -167,7 +167,7 @@ def _this_process() -> str:
 
 
 def test_a_folder_being_written_is_refused_naming_its_holder(tmp_path, capsys) -> None:
-    from pkm_gym.benchmarks.run_folder import LOCK_FILE, run_lock
+    from pkm_gym.benchmarks.harness.run_folder import LOCK_FILE, run_lock
 
     folder = tmp_path / "run"
     assert main(["bench", *TINY, "--out", str(folder)]) == 0
@@ -194,7 +194,7 @@ def test_a_stale_lock_is_taken_over_and_one_of_another_host_refused(tmp_path, ca
     import subprocess
     import sys
 
-    from pkm_gym.benchmarks.run_folder import LOCK_FILE
+    from pkm_gym.benchmarks.harness.run_folder import LOCK_FILE
 
     folder = tmp_path / "run"
     assert main(["bench", *TINY, "--out", str(folder)]) == 0
@@ -286,9 +286,9 @@ def test_the_stop_message_counts_what_the_file_holds(tmp_path, capsys, monkeypat
     """A record appended just before the signal lands is counted: the file is the count."""
     import signal
 
-    from pkm_gym.benchmarks import session
-    from pkm_gym.benchmarks.harness import RunResult
-    from pkm_gym.benchmarks.jobs import JobRunner
+    from pkm_gym.benchmarks.harness import session
+    from pkm_gym.benchmarks.harness.harness import RunResult
+    from pkm_gym.benchmarks.harness.jobs import JobRunner
     from pkm_gym.benchmarks.records import RecordWriter
 
     def stopped_after_three(plan, *args, **kwargs) -> RunResult:

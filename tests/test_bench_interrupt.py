@@ -14,9 +14,10 @@ from pathlib import Path
 
 import psutil
 import pytest
+
+from pkm_gym.benchmarks.harness.session import bench
+from pkm_gym.benchmarks.harness.suites import ad_hoc_suite
 from pkm_gym.benchmarks.records import EPISODES, TIMING_FIELDS, read_records
-from pkm_gym.benchmarks.session import bench
-from pkm_gym.benchmarks.suites import ad_hoc_suite
 
 ENV = "pkm_gym/Puma560EyeToHand-v0"
 KWARGS = '{"n_joints": 3, "start_within_rad": 0.3}'

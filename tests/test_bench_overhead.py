@@ -11,7 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from pkm_gym.benchmarks.bench_overhead import BENCH_ARGS, measure
+from pkm_gym.benchmarks.checks.bench_overhead import BENCH_ARGS, measure
 
 #: Imported only by runs that need them: learned policies (sb3:) or --backend ray.
 LEARNING_AND_RAY = ("torch", "stable_baselines3", "ray")
@@ -41,7 +41,7 @@ print(json.dumps(seen))
 POOL = """
 import importlib, json, sys
 names = json.loads(sys.argv[1])
-from pkm_gym.benchmarks.local_pool import PRELOAD
+from pkm_gym.benchmarks.harness.local_pool import PRELOAD
 seen = {"local_pool": [n for n in names if n in sys.modules]}
 for module in PRELOAD:
     importlib.import_module(module)
@@ -68,10 +68,15 @@ def test_a_run_without_learned_policies_imports_no_torch_sb3_or_ray(tmp_path: Pa
 
 
 def test_the_fork_server_preloads_the_episode_code_and_nothing_heavier() -> None:
-    names = [*LEARNING_AND_RAY, "matplotlib", "pkm_gym.benchmarks.jobs", "pkm_gym.controllers"]
+    names = [
+        *LEARNING_AND_RAY,
+        "matplotlib",
+        "pkm_gym.benchmarks.harness.jobs",
+        "pkm_gym.controllers",
+    ]
     seen = _python(POOL, json.dumps(names))
     assert seen["local_pool"] == []  # the CLI starts the server before its own imports
-    assert seen["preload"] == ["pkm_gym.benchmarks.jobs", "pkm_gym.controllers"]
+    assert seen["preload"] == ["pkm_gym.benchmarks.harness.jobs", "pkm_gym.controllers"]
 
 
 def test_the_overhead_measurement_times_a_run_with_two_workers() -> None:

@@ -9,11 +9,12 @@ import os
 from pathlib import Path
 
 import pytest
-from pkm_gym.benchmarks.jobs import WORKER_CRASHED, JobRunner, plan_jobs
-from pkm_gym.benchmarks.local_pool import LocalPool
+
+from pkm_gym.benchmarks.analysis.report import summarise
+from pkm_gym.benchmarks.harness.jobs import WORKER_CRASHED, JobRunner, plan_jobs
+from pkm_gym.benchmarks.harness.local_pool import LocalPool
+from pkm_gym.benchmarks.harness.suites import Suite
 from pkm_gym.benchmarks.records import TIMING_FIELDS
-from pkm_gym.benchmarks.report import summarise
-from pkm_gym.benchmarks.suites import Suite
 
 SUITE = Suite(
     "pkm_gym/Puma560EyeToHand-v0",

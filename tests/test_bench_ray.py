@@ -4,9 +4,10 @@ the same writer (so a resumed Ray run finishes what a local one began)."""
 from __future__ import annotations
 
 import pytest
+
+from pkm_gym.benchmarks.harness.session import bench
+from pkm_gym.benchmarks.harness.suites import Suite
 from pkm_gym.benchmarks.records import EPISODES, TIMING_FIELDS, read_records
-from pkm_gym.benchmarks.session import bench
-from pkm_gym.benchmarks.suites import Suite
 
 ray = pytest.importorskip("ray", reason="the ray extra is not installed: pip install -e '.[ray]'")
 

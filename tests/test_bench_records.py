@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
+
 from pkm_gym.benchmarks.records import (
     RecordWriter,
     ordered,

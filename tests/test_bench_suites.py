@@ -8,9 +8,10 @@ import re
 from pathlib import Path
 
 import pytest
-from pkm_gym.benchmarks.preferences import load_preferences
-from pkm_gym.benchmarks.suite_toml import dumps_suites, loads_suites
-from pkm_gym.benchmarks.suites import (
+
+from pkm_gym.benchmarks.harness.preferences import load_preferences
+from pkm_gym.benchmarks.harness.suite_toml import dumps_suites, loads_suites
+from pkm_gym.benchmarks.harness.suites import (
     MAX_SEEDS,
     Suite,
     ad_hoc_suite,
@@ -20,7 +21,6 @@ from pkm_gym.benchmarks.suites import (
     shipped_suites,
     unique_seeds,
 )
-
 from pkm_gym.nesting import MAX_NESTING
 
 COMMON = ("pkm", "pkm[law=gradient]", "broyden", "ibvs-exact", "ibvs-goal")
@@ -48,18 +48,22 @@ def test_shipped_suites_are_the_benchmarks_suites() -> None:
         (0, 1, 2, 3),
     )
     assert smoke.specs == (*COMMON, *_policies("3j_sac", "3j_ppo"))
-    expected = [
-        (f"pkm_gym/{arm}-v0", {"n_joints": n, "start_within_rad": 1.0}, range(100))
-        for arm in ("Puma560EyeToHand", "Puma560EyeInHand", "Js10EyeToHand", "Js10EyeInHand")
-        for n in (3, 6)
-    ] + [
-        (PUMA, {"n_joints": 6, "features": "image", "start_within_rad": 1.0}, range(20)),
-        ("pkm_gym/Puma560TwoDof-v0", {}, range(100)),
-        ("pkm_gym/Puma560FarLandmark-v0", {}, range(100)),
-    ] + [
-        (f"pkm_gym/{arm}-v0", {"n_joints": 6, "start_within_rad": 1.0}, range(100))
-        for arm in ("UR5eEyeToHand", "UR5eEyeInHand", "PandaEyeToHand", "PandaEyeInHand")
-    ]
+    expected = (
+        [
+            (f"pkm_gym/{arm}-v0", {"n_joints": n, "start_within_rad": 1.0}, range(100))
+            for arm in ("Puma560EyeToHand", "Puma560EyeInHand", "Js10EyeToHand", "Js10EyeInHand")
+            for n in (3, 6)
+        ]
+        + [
+            (PUMA, {"n_joints": 6, "features": "image", "start_within_rad": 1.0}, range(20)),
+            ("pkm_gym/Puma560TwoDof-v0", {}, range(100)),
+            ("pkm_gym/Puma560FarLandmark-v0", {}, range(100)),
+        ]
+        + [
+            (f"pkm_gym/{arm}-v0", {"n_joints": 6, "start_within_rad": 1.0}, range(100))
+            for arm in ("UR5eEyeToHand", "UR5eEyeInHand", "PandaEyeToHand", "PandaEyeInHand")
+        ]
+    )
     default = get_suite("default")
     assert [(s.env_id, s.env_kwargs, s.seeds) for s in default] == [
         (env, kwargs, tuple(seeds)) for env, kwargs, seeds in expected
@@ -225,7 +229,7 @@ def test_a_deeply_nested_suite_file_is_one_error(tmp_path, value: str) -> None:
 def test_the_heldout_suite_scores_holding_on_the_evaluation_stream() -> None:
     """Every held-out suite runs its episodes to the step limit (no end at first contact)
     on seeds of the evaluation stream, which no trainer resets an env with."""
-    from pkm_gym.controllers.training_env import EVALUATION_SEEDS_FROM
+    from pkm_gym.controllers.models.training_env import EVALUATION_SEEDS_FROM
 
     suites = get_suite("heldout")
     assert {suite.env_kwargs["n_joints"] for suite in suites} == {3, 6}

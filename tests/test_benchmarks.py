@@ -9,12 +9,12 @@ import cv2
 import numpy as np
 import pytest
 from conftest import decode_video
-from pkm_gym.benchmarks.episode import split_controller_list
-from pkm_gym.benchmarks.records import EPISODES, TIMING_FIELDS, read_records
-from pkm_gym.benchmarks.session import bench
-from pkm_gym.benchmarks.suites import Suite, ad_hoc_suite, get_suite, parse_seeds
-from pkm_gym.benchmarks.video_episode import record_video
 
+from pkm_gym.benchmarks.harness.episode import split_controller_list
+from pkm_gym.benchmarks.harness.session import bench
+from pkm_gym.benchmarks.harness.suites import Suite, ad_hoc_suite, get_suite, parse_seeds
+from pkm_gym.benchmarks.media.video_episode import record_video
+from pkm_gym.benchmarks.records import EPISODES, TIMING_FIELDS, read_records
 from pkm_gym.cli import main
 from pkm_gym.video import MIN_FPS, MIN_SECONDS, MOTION_S, STRIP_PX
 

@@ -8,11 +8,11 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from pkm_gym.benchmarks import vision_figures
-from pkm_gym.benchmarks.vision_figures import FIGURES, write_vision_report
 
 import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import controllers
+from pkm_gym.benchmarks.figures import vision as vision_figures
+from pkm_gym.benchmarks.figures.vision import FIGURES, write_vision_report
 from pkm_gym.envs.camera_pose import CameraPose, scaled_fovy, with_error
 
 PUMA = "pkm_gym/Puma560EyeToHand-v0"

@@ -118,8 +118,8 @@ def test_the_fps_help_gives_the_video_modules_numbers() -> None:
 
 def test_train_prints_json_numbers_and_the_files_sb3_folder_loads(tmp_path) -> None:
     pytest.importorskip("stable_baselines3")
-    from pkm_gym.controllers.policy_files import DESCRIPTION_FILE, WEIGHTS_FILE
-    from pkm_gym.controllers.training import TrainResult
+    from pkm_gym.controllers.learning.training import TrainResult
+    from pkm_gym.controllers.models.policy_files import DESCRIPTION_FILE, WEIGHTS_FILE
 
     for name in ("model.zip", DESCRIPTION_FILE, WEIGHTS_FILE):
         (tmp_path / name).write_text("")

@@ -53,7 +53,7 @@ def test_servo_on_an_image_folder_logs_commands_frames_and_a_replayable_record(
 
 
 def test_the_dry_run_arm_starts_at_the_angles_q_gives_in_degrees(camera_folder, tmp_path):
-    from pkm_gym.benchmarks.step_log import unpack
+    from pkm_gym.benchmarks.harness.step_log import unpack
 
     out, goal = tmp_path / "q", camera_folder.parent / "goal.png"
     argv = ["servo", "--camera", str(camera_folder), "--goal", str(goal), "--joints", "3"]

@@ -8,6 +8,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter
+
+from pkm_gym import controllers
 from pkm_gym.controllers.base import fit_to_step
 from pkm_gym.controllers.broyden import broyden_update
 from pkm_gym.controllers.exploration import Exploration
@@ -25,8 +27,6 @@ from pkm_gym.controllers.step_laws import (
     parallelness,
     split_step,
 )
-
-from pkm_gym import controllers
 
 PUMA_E2H = "pkm_gym/Puma560EyeToHand-v0"
 ENV_IDS = [

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import gymnasium as gym
 import pytest
-from pkm_gym.controllers import extras
 
 import pkm_gym  # noqa: F401
-from pkm_gym import cli, controllers
+from pkm_gym import cli, controllers, extras
 
 
 @pytest.fixture
@@ -23,9 +22,9 @@ def test_a_named_policy_says_which_extra_to_install(no_rl) -> None:
 
 
 def test_bench_skips_a_suites_own_policies_with_one_line(no_rl, monkeypatch, capsys) -> None:
-    from pkm_gym.benchmarks.suites import get_suite
+    from pkm_gym.benchmarks.harness.suites import get_suite
 
-    monkeypatch.setattr("pkm_gym.controllers.extras.has_extra", lambda name: name != "rl")
+    monkeypatch.setattr("pkm_gym.extras.has_extra", lambda name: name != "rl")
     (smoke,) = get_suite("smoke")
     assert any(spec.startswith("sb3:") for spec in smoke.extra_controllers)
     (kept,) = cli._without_missing_policies([smoke])

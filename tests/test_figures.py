@@ -9,9 +9,10 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.figures import FigureCheck, make_figures
-from pkm_gym.benchmarks.figures_conics import fit_conic, line_width_px
-from pkm_gym.benchmarks.figures_sequences import crop_box
+
+from pkm_gym.benchmarks.figures.conics import fit_conic, line_width_px
+from pkm_gym.benchmarks.figures.reproduce import FigureCheck, make_figures
+from pkm_gym.benchmarks.figures.sequences import crop_box
 
 
 @pytest.fixture(scope="module")

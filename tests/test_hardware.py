@@ -12,12 +12,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.episode import run_episode
-from pkm_gym.benchmarks.replay import replay_record
-from pkm_gym.benchmarks.report import summarise
 
 import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import controllers
+from pkm_gym.benchmarks.analysis.report import summarise
+from pkm_gym.benchmarks.harness.episode import run_episode
+from pkm_gym.benchmarks.harness.replay import replay_record
 from pkm_gym.hardware import DryRunArm, FeatureSource, JointArm, LimitedArm, servo, servo_spec
 from pkm_gym.hardware.simulated import SimulatedScene, write_task_frames
 from pkm_gym.hardware.sources import (

@@ -13,19 +13,19 @@ import torch
 
 pytest.importorskip("stable_baselines3")
 
-from pkm_gym.controllers.imitation import (  # noqa: E402
-    CURVE_COLUMNS,
-    DaggerConfig,
-    _vector,
-    collect,
-    imitate,
-)
 from stable_baselines3.common.policies import (  # noqa: E402
     ActorCriticPolicy,
     MultiInputActorCriticPolicy,
 )
 
 from pkm_gym import controllers  # noqa: E402
+from pkm_gym.controllers.learning.imitation import (  # noqa: E402
+    CURVE_COLUMNS,
+    DaggerConfig,
+    _vector,
+    collect,
+    imitate,
+)
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 KWARGS = {"n_joints": 3, "start_within_rad": 1.0, "error_obs": True}

@@ -15,19 +15,19 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from pkm_gym.controllers import imitation  # noqa: E402
-from pkm_gym.controllers.checkpoints import (  # noqa: E402
+from resume_guards import no_unpickling, sigint_at_call  # noqa: E402
+from safetensors.numpy import load_file  # noqa: E402
+
+from pkm_gym import cli  # noqa: E402
+from pkm_gym.controllers.learning import imitation  # noqa: E402
+from pkm_gym.controllers.learning.imitation import DaggerConfig, imitate, resume_imitation  # noqa: E402
+from pkm_gym.controllers.learning.state.checkpoints import (  # noqa: E402
     CHECKPOINT_DIR,
     read_checkpoint,
     read_record,
     write_checkpoint,
 )
-from pkm_gym.controllers.imitation import DaggerConfig, imitate, resume_imitation  # noqa: E402
-from pkm_gym.controllers.policy_files import WEIGHTS_FILE  # noqa: E402
-from resume_guards import no_unpickling, sigint_at_call  # noqa: E402
-from safetensors.numpy import load_file  # noqa: E402
-
-from pkm_gym import cli  # noqa: E402
+from pkm_gym.controllers.models.policy_files import WEIGHTS_FILE  # noqa: E402
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 KWARGS = {"n_joints": 3, "start_within_rad": 1.0, "error_obs": True}

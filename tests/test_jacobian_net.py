@@ -18,13 +18,14 @@ import pytest
 
 pytest.importorskip("torch")
 
-from pkm_gym.benchmarks.suites import get_suite  # noqa: E402
+from pkm_gym import controllers  # noqa: E402
+from pkm_gym.benchmarks.harness.suites import get_suite  # noqa: E402
 from pkm_gym.controllers.jacobian_net import (  # noqa: E402
     DESCRIPTION_FILE,
     WEIGHTS_FILE,
     load_jacobian_net,
 )
-from pkm_gym.controllers.jacobian_training import (  # noqa: E402
+from pkm_gym.controllers.learning.jacobian_training import (  # noqa: E402
     JacobianConfig,
     collect_moves,
     exact_jacobians,
@@ -32,10 +33,8 @@ from pkm_gym.controllers.jacobian_training import (  # noqa: E402
     teach_jacobian,
     training_seeds,
 )
-from pkm_gym.controllers.shipped_models import shipped_models  # noqa: E402
-from pkm_gym.controllers.training_env import EVALUATION_SEEDS_FROM, task_seeds  # noqa: E402
-
-from pkm_gym import controllers  # noqa: E402
+from pkm_gym.controllers.models.shipped_models import shipped_models  # noqa: E402
+from pkm_gym.controllers.models.training_env import EVALUATION_SEEDS_FROM, task_seeds  # noqa: E402
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 KWARGS = {"n_joints": 3, "start_within_rad": 1.0}
@@ -274,8 +273,7 @@ def test_a_zip_bomb_is_not_read(taught, tmp_path) -> None:
 def test_a_second_training_run_into_a_running_ones_folder_is_refused(tmp_path, capsys) -> None:
     """A training run writes its files only at the end, so it holds a lock on its folder
     while it runs: a second run into it is refused in one line, --force or not."""
-    from pkm_gym.benchmarks.run_folder import run_lock
-
+    from pkm_gym.benchmarks.harness.run_folder import run_lock
     from pkm_gym.cli import TRAIN_LOCK, main
 
     out = tmp_path / "run"

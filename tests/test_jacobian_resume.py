@@ -19,23 +19,23 @@ import pytest
 
 pytest.importorskip("torch")
 
-from pkm_gym.controllers import jacobian_training  # noqa: E402
-from pkm_gym.controllers.checkpoints import (  # noqa: E402
-    read_checkpoint,
-    read_record,
-    write_checkpoint,
-)
+from resume_guards import no_unpickling, sigint_at_call  # noqa: E402
+
+from pkm_gym import cli  # noqa: E402
 from pkm_gym.controllers.jacobian_net import WEIGHTS_FILE  # noqa: E402
-from pkm_gym.controllers.jacobian_training import (  # noqa: E402
+from pkm_gym.controllers.learning import jacobian_training  # noqa: E402
+from pkm_gym.controllers.learning.jacobian_training import (  # noqa: E402
     JacobianConfig,
     collect_moves,
     resume_jacobian,
     teach_jacobian,
     training_seeds,
 )
-from resume_guards import no_unpickling, sigint_at_call  # noqa: E402
-
-from pkm_gym import cli  # noqa: E402
+from pkm_gym.controllers.learning.state.checkpoints import (  # noqa: E402
+    read_checkpoint,
+    read_record,
+    write_checkpoint,
+)
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 KWARGS = {"n_joints": 3, "start_within_rad": 1.0}

@@ -1,7 +1,8 @@
 """The import contract: layers, highest first; no module imports a layer above its own,
-and the modules sharing a layer do not import each other. (The repository folders
-``controllers/`` and ``benchmarks/`` are the packages ``pkm_gym.controllers`` and
-``pkm_gym.benchmarks``.)"""
+and the modules sharing a layer do not import each other. A module's layer is that of the
+longest member naming it or a package above it. (The repository folders ``controllers/``
+and ``benchmarks/`` are the packages ``pkm_gym.controllers`` and ``pkm_gym.benchmarks``;
+their relative imports are resolved against the package.)"""
 
 from __future__ import annotations
 
@@ -16,15 +17,32 @@ FOLDERS = {
 }
 LAYERS = (
     # The fuzz of the CLI's files drives the CLI: above it.
-    ("pkm_gym.benchmarks.fuzz",),
-    ("pkm_gym.benchmarks.fuzz_files",),
-    ("pkm_gym.benchmarks.fuzz_records", "pkm_gym.benchmarks.fuzz_images"),
-    ("pkm_gym.benchmarks.fuzz_cli",),
+    ("pkm_gym.benchmarks.checks.fuzz.runner",),
+    ("pkm_gym.benchmarks.checks.fuzz.files",),
+    ("pkm_gym.benchmarks.checks.fuzz.records", "pkm_gym.benchmarks.checks.fuzz.images"),
+    ("pkm_gym.benchmarks.checks.fuzz.cli",),
     # The browser check drives the viewer: above it.
-    ("pkm_gym.cli", "pkm_gym.rl_zoo", "pkm_gym.benchmarks.viewer_browser"),
-    ("pkm_gym.hardware", "pkm_gym.viewer"),
+    ("pkm_gym.cli", "pkm_gym.rl_zoo", "pkm_gym.benchmarks.checks.viewer_browser"),
+    ("pkm_gym.viewer",),
+    # What runs on the harness, by concern; none imports another.
+    (
+        "pkm_gym.benchmarks.checks",
+        "pkm_gym.benchmarks.figures",
+        "pkm_gym.benchmarks.learning",
+        "pkm_gym.benchmarks.media",
+        "pkm_gym.benchmarks.servo",
+    ),
+    ("pkm_gym.benchmarks.harness",),
+    ("pkm_gym.benchmarks.analysis",),
+    # The package's root and its records, the format every part above reads.
     ("pkm_gym.benchmarks",),
+    # Trainers, their checkpoints' state, the controllers, the learned models' files.
+    ("pkm_gym.controllers.learning",),
+    ("pkm_gym.controllers.learning.state",),
     ("pkm_gym.controllers",),
+    ("pkm_gym.controllers.models",),
+    # The hardware boundary: protocols, limits, sources, dry-run and simulated arms.
+    ("pkm_gym.hardware",),
     ("pkm_gym.envs", "pkm_gym.model_view"),
     ("pkm_gym.task_bank",),
     ("pkm_gym.tasks",),
@@ -40,6 +58,7 @@ LAYERS = (
         "pkm_gym.measurement",
         "pkm_gym.nesting",
         "pkm_gym.image_jacobian",
+        "pkm_gym.extras",
     ),
 )
 #: The package root may import only from this layer down (no env, no sensor).
@@ -62,23 +81,34 @@ def _modules() -> dict[str, Path]:
     return modules
 
 
-def _imports(path: Path) -> set[str]:
+def _imports(path: Path, module: str) -> set[str]:
+    """The pkm_gym modules (and names in them) that the file of ``module`` imports,
+    relative imports resolved against its package."""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     names = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module)
-            names.update(f"{node.module}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                source = ".".join(base + ([node.module] if node.module else []))
+            else:
+                source = node.module or ""
+            names.add(source)
+            names.update(f"{source}.{alias.name}" for alias in node.names)
     return {name for name in names if name.startswith("pkm_gym")}
 
 
 def _slot(module: str) -> tuple[int, str] | None:
-    for index, layer in enumerate(LAYERS):
-        for member in layer:
-            if module == member or module.startswith(member + "."):
-                return index, member
-    return None
+    """The layer and member of ``module``: the longest member that is it or holds it."""
+    slots = [
+        (len(member), index, member)
+        for index, layer in enumerate(LAYERS)
+        for member in layer
+        if module == member or module.startswith(member + ".")
+    ]
+    return max(slots)[1:] if slots else None
 
 
 def test_every_module_has_a_layer() -> None:
@@ -90,7 +120,7 @@ def test_nothing_imports_upward_or_sideways() -> None:
     broken = []
     for module, path in _modules().items():
         own = _slot(module)
-        for target in _imports(path):
+        for target in _imports(path, module):
             other = _slot(target)
             if own is None or other is None:
                 continue
@@ -100,5 +130,5 @@ def test_nothing_imports_upward_or_sideways() -> None:
 
 
 def test_package_root_imports_only_the_lowest_layers() -> None:
-    imported = _imports(ROOT / "pkm_gym" / "__init__.py")
+    imported = _imports(ROOT / "pkm_gym" / "__init__.py", "pkm_gym")
     assert all(_slot(name)[0] >= ROOT_LAYERS_FROM for name in imported), imported

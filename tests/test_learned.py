@@ -13,19 +13,19 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from stable_baselines3.common.policies import ActorCriticPolicy  # noqa: E402
+from stable_baselines3.sac.policies import SACPolicy  # noqa: E402
+
+from pkm_gym import controllers  # noqa: E402
 from pkm_gym.controllers.learned import SB3Policy  # noqa: E402
-from pkm_gym.controllers.policy_files import (  # noqa: E402
+from pkm_gym.controllers.learning.training import CURVE_COLUMNS, hyperparameters, train  # noqa: E402
+from pkm_gym.controllers.models.policy_files import (  # noqa: E402
     DESCRIPTION_FILE,
     NORMALIZER_FILE,
     WEIGHTS_FILE,
     ObservationNormalizer,
     file_sha256,
 )
-from pkm_gym.controllers.training import CURVE_COLUMNS, hyperparameters, train  # noqa: E402
-from stable_baselines3.common.policies import ActorCriticPolicy  # noqa: E402
-from stable_baselines3.sac.policies import SACPolicy  # noqa: E402
-
-from pkm_gym import controllers  # noqa: E402
 
 SAFE_FILES = (DESCRIPTION_FILE, WEIGHTS_FILE, NORMALIZER_FILE)
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"

@@ -6,10 +6,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.line_of_sight_check import CLEARANCE, POINT_SETS, compare_with_mujoco
 
 from pkm_gym import line_of_sight
 from pkm_gym.assets import load_model
+from pkm_gym.benchmarks.checks.line_of_sight import CLEARANCE, POINT_SETS, compare_with_mujoco
 from pkm_gym.line_of_sight import SightLines, cast_geoms
 from pkm_gym.registry import get_view
 from pkm_gym.robots import ROBOTS, get_robot

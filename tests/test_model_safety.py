@@ -20,10 +20,9 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from pkm_gym.controllers.shipped_models import MODELS_DIR, shipped_models  # noqa: E402
-
 from pkm_gym import controllers  # noqa: E402
 from pkm_gym.cli import main  # noqa: E402
+from pkm_gym.controllers.models.shipped_models import MODELS_DIR, shipped_models  # noqa: E402
 
 REFERENCE = Path(__file__).parent / "data" / "shipped_model_actions.npz"
 SAC_3J = "puma560_eye_to_hand_3j_sac"
@@ -246,7 +245,7 @@ def test_a_policy_too_large_is_refused_before_it_is_built(tmp_path, name, kwargs
 
 @pytest.mark.parametrize("file", ["policy.json", "vecnormalize.json"])
 def test_a_deeply_nested_model_file_is_one_error(tmp_path, file) -> None:
-    from pkm_gym.controllers.policy_files import load_normalizer
+    from pkm_gym.controllers.models.policy_files import load_normalizer
 
     folder = tmp_path / SAC_3J
     shutil.copytree(MODELS_DIR / SAC_3J, folder)
@@ -261,7 +260,7 @@ def test_a_deeply_nested_model_file_is_one_error(tmp_path, file) -> None:
 
 
 def test_shipped_models_record_the_sha256_of_their_files() -> None:
-    from pkm_gym.controllers.policy_files import file_sha256
+    from pkm_gym.controllers.models.policy_files import file_sha256
 
     for name in (*CONVERTED, *TRAINED_SAFE):
         folder = MODELS_DIR / name
@@ -313,7 +312,7 @@ def _changed_byte(weights: dict) -> dict:
 
 @pytest.mark.parametrize("change", [_transposed, _as_int32, _changed_byte])
 def test_a_doctored_weight_file_is_refused_unless_trusted(tmp_path, change) -> None:
-    from pkm_gym.controllers.policy_files import load_policy
+    from pkm_gym.controllers.models.policy_files import load_policy
 
     folder = _doctored_weights(tmp_path, change)
     env = env_of(SAC_3J)
@@ -327,7 +326,8 @@ def test_a_doctored_weight_file_is_refused_unless_trusted(tmp_path, change) -> N
 
 def test_without_hashes_dtypes_names_and_shapes_are_still_checked(tmp_path) -> None:
     import torch
-    from pkm_gym.controllers.policy_files import load_policy
+
+    from pkm_gym.controllers.models.policy_files import load_policy
 
     env = env_of(SAC_3J)
     folder = _doctored_weights(tmp_path / "int", _as_int32, hashes=False)
@@ -398,7 +398,7 @@ def _set(path: str, value):
     ids=lambda case: case if isinstance(case, str) else None,
 )
 def test_bad_normaliser_statistics_are_refused_even_when_trusted(tmp_path, change, message) -> None:
-    from pkm_gym.controllers.policy_files import load_normalizer
+    from pkm_gym.controllers.models.policy_files import load_normalizer
 
     folder = _with_statistics(tmp_path, change)
     with pytest.raises(ValueError, match="is not the file .*policy.json records"):
@@ -409,7 +409,7 @@ def test_bad_normaliser_statistics_are_refused_even_when_trusted(tmp_path, chang
 
 
 def test_a_recorded_normaliser_must_be_there_and_one_beside_must_be_recorded(tmp_path) -> None:
-    from pkm_gym.controllers.policy_files import load_normalizer
+    from pkm_gym.controllers.models.policy_files import load_normalizer
 
     folder = tmp_path / "m"
     shutil.copytree(MODELS_DIR / SAC_3J, folder)

@@ -8,13 +8,13 @@ import cv2
 import gymnasium as gym
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.episode import run_episode
-from pkm_gym.controllers.exploration import Exploration
-from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
-from pkm_gym.controllers.visibility import HiddenFeatures, common_rows
 
 import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import controllers
+from pkm_gym.benchmarks.harness.episode import run_episode
+from pkm_gym.controllers.exploration import Exploration
+from pkm_gym.controllers.kalman import DecoupledFeatureJacobianFilter, FeatureJacobianFilter
+from pkm_gym.controllers.visibility import HiddenFeatures, common_rows
 from pkm_gym.envs.observation_codec import measurement_from
 from pkm_gym.envs.occlusion import LostCounter, track_partially
 from pkm_gym.measurement import ServoSpec

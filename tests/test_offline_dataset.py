@@ -19,11 +19,10 @@ minari = pytest.importorskip(
     "minari", reason="the offline extra is not installed: pip install -e '.[offline]'"
 )
 
-from pkm_gym.benchmarks import dataset as dataset_module  # noqa: E402
-from pkm_gym.benchmarks.jobs import JobRunner  # noqa: E402
-from pkm_gym.benchmarks.step_log import logged_measurements  # noqa: E402
-from pkm_gym.benchmarks.suites import Suite  # noqa: E402
-
+from pkm_gym.benchmarks.harness.jobs import JobRunner  # noqa: E402
+from pkm_gym.benchmarks.harness.step_log import logged_measurements  # noqa: E402
+from pkm_gym.benchmarks.harness.suites import Suite  # noqa: E402
+from pkm_gym.benchmarks.learning import dataset as dataset_module  # noqa: E402
 from pkm_gym.cli import main  # noqa: E402
 from pkm_gym.envs.observation_codec import observation_from  # noqa: E402
 
@@ -167,10 +166,9 @@ def test_a_stop_keeps_every_finished_episode_and_resume_finishes_the_same_datase
 
 @pytest.mark.slow
 def test_behaviour_cloning_trains_from_the_dataset(root: Path, records: list[dict]) -> None:
-    from pkm_gym.controllers.imitation import DaggerConfig
-    from pkm_gym.controllers.offline import clone_dataset, labelled_pairs, open_dataset
-
     from pkm_gym import controllers
+    from pkm_gym.controllers.learning.imitation import DaggerConfig
+    from pkm_gym.controllers.learning.offline import clone_dataset, labelled_pairs, open_dataset
 
     dataset_module.write_dataset(SUITE, "pkm", NAME, progress=False)
     out = root.parent / "bc"
@@ -190,7 +188,7 @@ def test_behaviour_cloning_trains_from_the_dataset(root: Path, records: list[dic
 
 
 def test_a_dataset_of_evaluation_tasks_is_refused_for_training(root: Path) -> None:
-    from pkm_gym.controllers.offline import clone_dataset
+    from pkm_gym.controllers.learning.offline import clone_dataset
 
     held_out = Suite(ENV_ID, SUITE.env_kwargs, (1_000_000,), controllers=("pkm",))
     dataset_module.write_dataset(held_out, "pkm", NAME, progress=False)

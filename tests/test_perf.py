@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 
 import pytest
-from pkm_gym.benchmarks.perf import PUMA, TARGETS, cases
-from pkm_gym.benchmarks.staggered import staggered_vector, still_runner
 
+from pkm_gym.benchmarks.checks.perf import PUMA, TARGETS, cases
+from pkm_gym.benchmarks.checks.staggered import staggered_vector, still_runner
 from pkm_gym.cli import main
 
 

@@ -9,11 +9,11 @@ from functools import partial
 import gymnasium as gym
 import numpy as np
 import pytest
+
+from pkm_gym import controllers
 from pkm_gym.controllers.escapes import LimitSweep
 from pkm_gym.controllers.joint_limits import pushing_out, step_within_limits
 from pkm_gym.controllers.step_laws import gauss_newton_step
-
-from pkm_gym import controllers
 
 LAW = partial(gauss_newton_step, damping=0.1)
 LOW, HIGH = np.array([-1.0, -1.0]), np.array([1.0, 1.0])

@@ -7,10 +7,10 @@ from functools import partial
 
 import gymnasium as gym
 import numpy as np
-from pkm_gym.controllers.base import fit_to_step
-from pkm_gym.controllers.step_laws import boxed_step, gauss_newton_step
 
 from pkm_gym import controllers
+from pkm_gym.controllers.base import fit_to_step
+from pkm_gym.controllers.step_laws import boxed_step, gauss_newton_step
 
 LAW = partial(gauss_newton_step, damping=0.0)
 

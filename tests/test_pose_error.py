@@ -8,9 +8,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.episode import make_controller, run_episode
-from pkm_gym.benchmarks.suites import Suite
 
+from pkm_gym.benchmarks.harness.episode import make_controller, run_episode
+from pkm_gym.benchmarks.harness.suites import Suite
 from pkm_gym.envs.pose_error import HAND_SITE, pose_error
 from pkm_gym.registry import EYE_TO_HAND
 

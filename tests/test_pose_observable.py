@@ -181,7 +181,7 @@ def test_a_default_env_loads_the_standard_model() -> None:
 
 
 def test_the_pose_suite_runs_the_family_beside_the_default_suites_names() -> None:
-    from pkm_gym.benchmarks.suites import get_suite
+    from pkm_gym.benchmarks.harness.suites import get_suite
 
     pose = get_suite("pose")
     assert all(suite.env_kwargs["pose_observable"] is True for suite in pose)

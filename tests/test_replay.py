@@ -10,11 +10,16 @@ import zlib
 import gymnasium as gym
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.episode import make_controller, run_episode
-from pkm_gym.benchmarks.replay import replay_record
-from pkm_gym.benchmarks.step_log import MAX_PACKED_BYTES, logged_measurements, pack, unpack
 
 import pkm_gym  # noqa: F401  (registers the ids)
+from pkm_gym.benchmarks.harness.episode import make_controller, run_episode
+from pkm_gym.benchmarks.harness.replay import replay_record
+from pkm_gym.benchmarks.harness.step_log import (
+    MAX_PACKED_BYTES,
+    logged_measurements,
+    pack,
+    unpack,
+)
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 
@@ -126,7 +131,6 @@ def test_the_outcome_fields_are_checked_against_the_log() -> None:
 
 def _replayed(tmp_path, capsys, records: list[dict], *flags: str) -> tuple[int, str]:
     from pkm_gym.benchmarks.records import write_records
-
     from pkm_gym.cli import main
 
     write_records(tmp_path / "episodes.jsonl", records)

@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pkm_gym.benchmarks import report
-from pkm_gym.benchmarks.report import COLUMN_MEANINGS, summarise, summary_markdown
+
+from pkm_gym.benchmarks.analysis import report
+from pkm_gym.benchmarks.analysis.report import COLUMN_MEANINGS, summarise, summary_markdown
 
 
 def _record(suite: str, controller: str, seed: int, iterations: int, env_kwargs=None) -> dict:

@@ -6,7 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from pkm_gym.benchmarks.report import (
+
+from pkm_gym.benchmarks.analysis.report import (
     THRESHOLDS_PX,
     plot_success_vs_threshold,
     precision,
@@ -96,8 +97,8 @@ def test_the_timing_split_columns_and_records_older_than_them() -> None:
 def test_an_infinite_start_radius_is_written_as_null() -> None:
     import json
 
-    from pkm_gym.benchmarks.jobs import header
-    from pkm_gym.benchmarks.suites import Suite
+    from pkm_gym.benchmarks.harness.jobs import header
+    from pkm_gym.benchmarks.harness.suites import Suite
 
     suite = Suite("pkm_gym/Puma560EyeToHand-v0", {"start_within_rad": float("inf")}, (0,))
     text = json.dumps(header(suite, "pkm", 0), allow_nan=False)

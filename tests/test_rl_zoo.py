@@ -1,6 +1,6 @@
 """RL Baselines3 Zoo (the zoo extra) on pkm-gym: every env id has an entry of
 ``pkm_gym/rl_zoo/*.yml`` for each algorithm, the zoo's own parser and the algorithm accept
-it, it equals the trainer's table in ``controllers/rl_hyperparams.toml``, and the zoo's
+it, it equals the trainer's table in ``controllers/learning/rl_hyperparams.toml``, and the zoo's
 ``train`` and ``enjoy`` entry points run it. The zoo runs in processes of its own: importing
 ``rl_zoo3`` replaces Gymnasium's TimeLimit for every env made after it."""
 
@@ -24,13 +24,13 @@ if importlib.util.find_spec("rl_zoo3") is None:
     pytest.skip("the zoo extra is not installed: pip install -e '.[zoo]'", allow_module_level=True)
 
 import torch  # noqa: E402
-from pkm_gym.controllers.training import hyperparameters  # noqa: E402
 from stable_baselines3 import SAC, HerReplayBuffer  # noqa: E402
 from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
 
 import pkm_gym  # noqa: E402, F401  (registers the ids)
 from pkm_gym import rl_zoo  # noqa: E402
+from pkm_gym.controllers.learning.training import hyperparameters  # noqa: E402
 
 ENV_IDS = sorted(key for key in gym.registry if key.startswith("pkm_gym/"))
 #: Keys of a zoo entry that are not keyword arguments of the algorithm: those that

@@ -15,18 +15,18 @@ import pytest
 
 pytest.importorskip("sbx")
 
-from pkm_gym.controllers.policy_files import load_policy  # noqa: E402
-from pkm_gym.controllers.sbx_training import (  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
+
+from pkm_gym import controllers  # noqa: E402
+from pkm_gym.cli import main  # noqa: E402
+from pkm_gym.controllers.learning.sbx_training import (  # noqa: E402
     SBX_ALGORITHMS,
     export_policy,
     sbx_class,
     sbx_hyperparameters,
 )
-from pkm_gym.controllers.training import CURVE_COLUMNS  # noqa: E402
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
-
-from pkm_gym import controllers  # noqa: E402
-from pkm_gym.cli import main  # noqa: E402
+from pkm_gym.controllers.learning.training import CURVE_COLUMNS  # noqa: E402
+from pkm_gym.controllers.models.policy_files import load_policy  # noqa: E402
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 ENV_KWARGS = {"n_joints": 3, "max_episode_steps": 50}

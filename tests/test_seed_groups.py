@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.report import summarise, summary_document
-from pkm_gym.benchmarks.seed_groups import family_scores
-from pkm_gym.benchmarks.statistics import stratified_bootstrap_interval, wilson_interval
+
+from pkm_gym.benchmarks.analysis.report import summarise, summary_document
+from pkm_gym.benchmarks.analysis.seed_groups import family_scores
+from pkm_gym.benchmarks.analysis.statistics import stratified_bootstrap_interval, wilson_interval
 
 
 def _record(controller: str, seed: int, final_px: float | None) -> dict:

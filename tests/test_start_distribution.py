@@ -9,8 +9,8 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.suites import get_suite
 
+from pkm_gym.benchmarks.harness.suites import get_suite
 from pkm_gym.envs.options import START_WITHIN_RAD, EnvOptions
 
 PUMA = "pkm_gym/Puma560EyeToHand-v0"

@@ -11,14 +11,16 @@ import math
 
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.report import (
+from scipy.stats import trim_mean
+
+from pkm_gym.benchmarks.analysis.report import (
     COLUMNS,
     summarise,
     summary_csv,
     summary_document,
     write_report,
 )
-from pkm_gym.benchmarks.statistics import (
+from pkm_gym.benchmarks.analysis.statistics import (
     bootstrap_median_interval,
     interquartile_mean,
     mcnemar_exact,
@@ -26,7 +28,6 @@ from pkm_gym.benchmarks.statistics import (
     stratified_bootstrap_interval,
     wilson_interval,
 )
-from scipy.stats import trim_mean
 
 Z2 = 1.959963984540054**2
 

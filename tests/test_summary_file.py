@@ -5,9 +5,10 @@ and a file that is not a summary is refused naming itself."""
 from __future__ import annotations
 
 import pytest
-from pkm_gym.benchmarks.report import COLUMNS, RATE_COLUMNS, summarise, summary_csv
-from pkm_gym.benchmarks.statistics import wilson_interval
-from pkm_gym.benchmarks.summary_file import read_summary_csv
+
+from pkm_gym.benchmarks.analysis.report import COLUMNS, RATE_COLUMNS, summarise, summary_csv
+from pkm_gym.benchmarks.analysis.statistics import wilson_interval
+from pkm_gym.benchmarks.analysis.summary_file import read_summary_csv
 
 
 def _record(controller: str, seed: int, success: bool) -> dict:

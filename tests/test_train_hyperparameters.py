@@ -11,9 +11,8 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from pkm_gym.controllers.training import train, utd_overrides  # noqa: E402
-
 from pkm_gym import cli  # noqa: E402
+from pkm_gym.controllers.learning.training import train, utd_overrides  # noqa: E402
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 ENV_KWARGS = {"n_joints": 3, "max_episode_steps": 50}

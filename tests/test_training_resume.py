@@ -21,19 +21,19 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from pkm_gym.controllers.checkpoints import (  # noqa: E402
-    CHECKPOINT_DIR,
-    DEFAULT_EVERY,
-    MANIFEST,
-    read_record,
-)
-from pkm_gym.controllers.policy_files import NORMALIZER_FILE, WEIGHTS_FILE  # noqa: E402
-from pkm_gym.controllers.training import resume, train  # noqa: E402
 from resume_guards import no_unpickling  # noqa: E402
 from safetensors.numpy import load_file  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
 from pkm_gym import cli, controllers  # noqa: E402
+from pkm_gym.controllers.learning.state.checkpoints import (  # noqa: E402
+    CHECKPOINT_DIR,
+    DEFAULT_EVERY,
+    MANIFEST,
+    read_record,
+)
+from pkm_gym.controllers.learning.training import resume, train  # noqa: E402
+from pkm_gym.controllers.models.policy_files import NORMALIZER_FILE, WEIGHTS_FILE  # noqa: E402
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 ENV_KWARGS = {"n_joints": 3, "max_episode_steps": 50}

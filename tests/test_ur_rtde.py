@@ -17,11 +17,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from fake_rtde import FakeControl, FakeReceive, fake_ur
-from pkm_gym.benchmarks.records import EPISODES, read_records
-from pkm_gym.benchmarks.replay import replay_record
 
 import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import cli, controllers
+from pkm_gym.benchmarks.harness.replay import replay_record
+from pkm_gym.benchmarks.records import EPISODES, read_records
 from pkm_gym.hardware import JointArm, servo, servo_spec
 from pkm_gym.hardware.protocols import ArmStoppedError
 from pkm_gym.hardware.simulated import SimulatedScene, write_task_frames

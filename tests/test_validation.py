@@ -1,4 +1,4 @@
-"""Property-based checks of input validation (``pkm_gym.benchmarks.fuzz``): every
+"""Property-based checks of input validation (``pkm_gym.benchmarks.checks.fuzz.runner``): every
 option, reset option and action of the single and the vector env, and every file the
 CLI reads, is either refused with a one-line error that names it, or accepted sanely
 (finite observations inside the observation space, never NaN, never a raw numpy error;
@@ -11,8 +11,18 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from pkm_gym.benchmarks import fuzz_files, fuzz_vector
-from pkm_gym.benchmarks.fuzz import (
+
+from pkm_gym.benchmarks.checks.fuzz import files as fuzz_files
+from pkm_gym.benchmarks.checks.fuzz import vector as fuzz_vector
+from pkm_gym.benchmarks.checks.fuzz.classes import (
+    ACCEPTED,
+    REFUSED,
+    UNCLEAR,
+    CaseTimeout,
+    bounded,
+    judge_error,
+)
+from pkm_gym.benchmarks.checks.fuzz.runner import (
     ACTIONS,
     ENV_ID,
     classify_action,
@@ -21,15 +31,6 @@ from pkm_gym.benchmarks.fuzz import (
     env_kwargs,
     reset_options,
 )
-from pkm_gym.benchmarks.fuzz_classes import (
-    ACCEPTED,
-    REFUSED,
-    UNCLEAR,
-    CaseTimeout,
-    bounded,
-    judge_error,
-)
-
 from pkm_gym.envs.options import EnvOptions
 
 FIXTURE_OK = [HealthCheck.function_scoped_fixture, HealthCheck.too_slow]

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pkm_gym.benchmarks import video_episode
-from pkm_gym.benchmarks.demo import describe
-from pkm_gym.benchmarks.suites import Suite
-from pkm_gym.benchmarks.video_episode import pose_text, record_video, status_line
+
+from pkm_gym.benchmarks.harness.suites import Suite
+from pkm_gym.benchmarks.media import video_episode
+from pkm_gym.benchmarks.media.demo import describe
+from pkm_gym.benchmarks.media.video_episode import pose_text, record_video, status_line
 
 
 def test_status_line_gives_the_pose_error_in_mm_and_deg() -> None:

@@ -20,8 +20,8 @@ import pytest
 viser = pytest.importorskip("viser")
 
 from conftest import decode_video  # noqa: E402
-from pkm_gym.benchmarks.records import EPISODES, read_records  # noqa: E402
 
+from pkm_gym.benchmarks.records import EPISODES, read_records  # noqa: E402
 from pkm_gym.viewer.app import ViewerApp  # noqa: E402
 from pkm_gym.viewer.logged import LoggedEpisode, record_label  # noqa: E402
 from pkm_gym.viewer.scene3d import ArmScene, quaternion  # noqa: E402

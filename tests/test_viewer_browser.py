@@ -12,8 +12,14 @@ import pytest
 pytest.importorskip("viser")
 pytest.importorskip("selenium")
 
-from pkm_gym.benchmarks.viewer_browser import SLOW, WINDOW, Page, chromium_paths, served, tour  # noqa: E402
-
+from pkm_gym.benchmarks.checks.viewer_browser import (  # noqa: E402
+    SLOW,
+    WINDOW,
+    Page,
+    chromium_paths,
+    served,
+    tour,
+)
 from pkm_gym.viewer.session import Choice, EpisodeSession  # noqa: E402
 
 pytestmark = [

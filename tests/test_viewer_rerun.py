@@ -52,10 +52,9 @@ def test_an_episode_recording_reads_back(tmp_path) -> None:
 
 
 def test_bench_records_make_one_recording_episode_after_episode(tmp_path) -> None:
+    from pkm_gym.benchmarks.harness.session import bench
+    from pkm_gym.benchmarks.harness.suites import Suite
     from pkm_gym.benchmarks.records import read_records
-    from pkm_gym.benchmarks.session import bench
-    from pkm_gym.benchmarks.suites import Suite
-
     from pkm_gym.viewer.recording import record_episodes
 
     suite = Suite(

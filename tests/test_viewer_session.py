@@ -10,10 +10,10 @@ import json
 
 import numpy as np
 import pytest
-from pkm_gym.benchmarks.jobs import JobRunner
-from pkm_gym.benchmarks.records import EPISODES, TIMING_FIELDS, read_records
-from pkm_gym.benchmarks.suites import Suite
 
+from pkm_gym.benchmarks.harness.jobs import JobRunner
+from pkm_gym.benchmarks.harness.suites import Suite
+from pkm_gym.benchmarks.records import EPISODES, TIMING_FIELDS, read_records
 from pkm_gym.cli import main
 from pkm_gym.viewer.logged import LoggedEpisode, replayable
 from pkm_gym.viewer.session import DEFAULT_ENV, GOAL_BY_HAND, Choice, EpisodeSession

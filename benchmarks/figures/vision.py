@@ -19,9 +19,9 @@ from pkm_gym.atomic_files import write_text_atomic
 
 from ..analysis.report import save_figure, summarise, summary_csv, summary_markdown
 from ..analysis.summary_file import read_summary_csv
-from ..records import EPISODES, read_records
 from ..harness.run_folder import SUITES_FILE
 from ..harness.suite_toml import load_suites
+from ..records import EPISODES, read_records
 
 SWEEP_CONTROLLERS = ("pkm", "broyden", "ibvs-calibrated")
 FIGURES = (

@@ -20,9 +20,6 @@ from typing import Any
 
 from tqdm import tqdm
 
-from .batched import batchable, batched_results
-from .episode import make_controller
-from .jobs import Job, JobRunner, plan_jobs
 from ..records import (
     RecordWriter,
     ordered,
@@ -30,6 +27,9 @@ from ..records import (
     record_key,
     write_records,
 )
+from .batched import batchable, batched_results
+from .episode import make_controller
+from .jobs import Job, JobRunner, plan_jobs
 from .suites import Suite, repeated_names
 
 BACKENDS = ("local", "ray")

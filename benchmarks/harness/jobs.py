@@ -8,8 +8,8 @@ from typing import Any
 
 import gymnasium as gym
 
-from .episode import make_controller, run_episode
 from ..records import Key
+from .episode import make_controller, run_episode
 from .suites import Suite
 
 Job = Key  # (suite name, controller spec, seed)

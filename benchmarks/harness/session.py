@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..analysis.report import write_report
+from ..records import EPISODES, Key, read_records, record_key
 from .harness import (
     Plan,
     RunResult,
@@ -21,7 +22,6 @@ from .harness import (
     plan_run,
     run_plan,
 )
-from ..records import EPISODES, Key, read_records, record_key
 from .run_folder import (
     prepare_folder,
     run_lock,

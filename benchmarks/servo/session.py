@@ -23,8 +23,8 @@ from pkm_gym.overlay import draw_features
 from pkm_gym.robots import get_robot
 
 from ..harness.episode import make_measuring_controller
-from ..records import EPISODES, RecordWriter
 from ..harness.suites import Suite
+from ..records import EPISODES, RecordWriter
 from .loop import servo, servo_spec
 
 #: Folder under ``--out`` that the overlaid frames go to where no window can open.

@@ -1,6 +1,6 @@
 """RL Baselines3 Zoo (``rl_zoo3``) hyperparameters for every pkm-gym env id: one YAML file
 per algorithm beside this module (``sac.yml``, ``ppo.yml``) in the zoo's own format, the
-tables of ``controllers/rl_hyperparams.toml`` that ``pkm-gym train`` uses. The zoo reads
+tables of ``controllers/learning/rl_hyperparams.toml`` that ``pkm-gym train`` uses. The zoo reads
 them by module (``--conf-file pkm_gym.rl_zoo.sac``) or by path (``config_file("sac")``)."""
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 # RL Baselines3 Zoo hyperparameters (rl_zoo3) for PPO on every pkm-gym env id:
 #   python -m rl_zoo3.train --algo ppo --env pkm_gym/Puma560EyeToHand-v0 \
 #       --gym-packages pkm_gym --conf-file pkm_gym.rl_zoo.ppo
-# The [ppo] table of controllers/rl_hyperparams.toml (pkm-gym train's own), written the
+# The [ppo] table of controllers/learning/rl_hyperparams.toml (pkm-gym train's own), written the
 # way the zoo reads it; tests/test_rl_zoo.py holds the two equal. Sources:
 #   zoo-ppo: RL Baselines3 Zoo, hyperparams/ppo.yml, entry Reacher-v2
 #            (github.com/DLR-RM/rl-baselines3-zoo, commit 208b6fdf3a9a)

@@ -1,7 +1,7 @@
 # RL Baselines3 Zoo hyperparameters (rl_zoo3) for SAC on every pkm-gym env id:
 #   python -m rl_zoo3.train --algo sac --env pkm_gym/Puma560EyeToHand-v0 \
 #       --gym-packages pkm_gym --conf-file pkm_gym.rl_zoo.sac
-# The [sac] table of controllers/rl_hyperparams.toml (pkm-gym train's own), written the
+# The [sac] table of controllers/learning/rl_hyperparams.toml (pkm-gym train's own), written the
 # way the zoo reads it; tests/test_rl_zoo.py holds the two equal. Sources:
 #   zoo-sac: RL Baselines3 Zoo, hyperparams/sac.yml, entry FetchReach-v1
 #            (github.com/DLR-RM/rl-baselines3-zoo, commit 00128b5d46d4)

@@ -65,7 +65,7 @@ UR5E_STYLE = ArmStyle(
     ),
     # The 3-joint eye-in-hand task holds J5 at -90 deg (J4 = J6 = 0): the wrist camera
     # then sees the four landmarks from 8.6 % of uniform J1..J3 poses, against 0.7 %
-    # with J5 = +90 deg, the PUMA's rule (python -m pkm_gym.benchmarks.design_checks).
+    # with J5 = +90 deg, the PUMA's rule (python -m pkm_gym.benchmarks.checks.design_checks).
     wrist_bent_q=(0.0, 0.0, 0.0, 0.0, -np.pi / 2, 0.0),
     # The report's 2-DOF tasks hold J3 at 90 deg, which folds this arm's elbow (its
     # stretched arm is J3 = 0), and no such pose shows the far landmark to the wrist

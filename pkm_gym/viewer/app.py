@@ -257,7 +257,7 @@ class ViewerApp:
         """The episode's video (``pkm-gym video``'s: both cameras, the status line) in
         the folder, from the same seeded task run again; a goal set by hand has no
         seed that gives it, and is refused."""
-        from pkm_gym.benchmarks.video_episode import record_video
+        from pkm_gym.benchmarks.media.video_episode import record_video
 
         choice = self.source.choice
         if choice.q_goal is not None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from pkm_gym.controllers.extras import require_extra
+from pkm_gym.extras import require_extra
 
 
 def run_view(args: argparse.Namespace) -> int:
@@ -19,7 +19,7 @@ def run_view(args: argparse.Namespace) -> int:
         if args.rerun.exists() and not args.force:
             raise ValueError(f"--rerun {args.rerun} exists: give a new file, or --force")
         args.rerun.parent.mkdir(parents=True, exist_ok=True)
-    from pkm_gym.benchmarks.episode import trusted
+    from pkm_gym.benchmarks.harness.episode import trusted
     from pkm_gym.nesting import loads_json
     from pkm_gym.viewer.app import serve
     from pkm_gym.viewer.logged import LoggedEpisode, replayable

@@ -15,10 +15,10 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from pkm_gym.benchmarks.episode import make_measuring_controller
+from pkm_gym.benchmarks.harness.episode import make_measuring_controller
+from pkm_gym.benchmarks.harness.step_log import logged_measurements
+from pkm_gym.benchmarks.harness.suites import check_env_id
 from pkm_gym.benchmarks.records import read_records, record_key
-from pkm_gym.benchmarks.step_log import logged_measurements
-from pkm_gym.benchmarks.suites import check_env_id
 from pkm_gym.viewer.image import TaskImage, canvas
 from pkm_gym.viewer.state import ViewState, cosine
 

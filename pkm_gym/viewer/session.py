@@ -15,10 +15,15 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from pkm_gym.benchmarks.episode import Episode, make_controller
-from pkm_gym.benchmarks.jobs import header
-from pkm_gym.benchmarks.records import EPISODES, read_records, record_key, write_records
-from pkm_gym.benchmarks.suites import Suite, check_env_id
+from pkm_gym.benchmarks.harness.episode import Episode, make_controller
+from pkm_gym.benchmarks.harness.jobs import header
+from pkm_gym.benchmarks.harness.suites import Suite, check_env_id
+from pkm_gym.benchmarks.records import (
+    EPISODES,
+    read_records,
+    record_key,
+    write_records,
+)
 from pkm_gym.viewer.image import TaskImage
 from pkm_gym.viewer.state import ViewState, cosine
 

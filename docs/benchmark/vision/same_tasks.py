@@ -12,9 +12,9 @@ import json
 from pathlib import Path
 
 import gymnasium as gym
-from pkm_gym.benchmarks.suites import Suite, get_suite
 
 from pkm_gym import controllers
+from pkm_gym.benchmarks.harness.suites import Suite, get_suite
 
 CONTROLLERS = ("pkm", "broyden", "ibvs-exact", "ibvs-goal", "ibvs-calibrated")
 IMAGE_ONLY = ("features", "on_lost", "lost_steps")
