@@ -53,6 +53,7 @@ nav:
       - A real arm and camera: hardware.md
       - Watching and driving an episode: viewer.md
       - Adding a robot: adding-a-robot.md
+      - Adding a controller: adding-a-controller.md
       - Layout: layout.md
   - Results:
       - Learning vs PKM: learned.md

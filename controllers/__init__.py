@@ -2,6 +2,6 @@
 visual-servoing baselines and learned-policy adapters share one interface here."""
 
 from .base import Controller
-from .registry import CONTROLLERS, make, parameters
+from .registry import CONTROLLERS, make, parameters, register_controller
 
-__all__ = ["CONTROLLERS", "Controller", "make", "parameters"]
+__all__ = ["CONTROLLERS", "Controller", "make", "parameters", "register_controller"]

@@ -36,6 +36,25 @@ CONTROLLERS: dict[str, type[Controller]] = {
 }
 
 
+def register_controller(cls: type[Controller]) -> type[Controller]:
+    """Add ``cls`` to ``CONTROLLERS`` under its ``name``, so that ``make`` and the harness
+    (in this process) build it by name; returns ``cls``, so it serves as a class
+    decorator. ValueError for a class that is not a ``Controller``, a missing name, a
+    name with a character of the spec syntax (``[``, ``]``, ``:``, ``,``, ``=``) or one
+    already taken (docs/adding-a-controller.md)."""
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise ValueError(f"{cls!r} is not a subclass of pkm_gym.controllers.Controller")
+    name = cls.name
+    if not isinstance(name, str) or not name.strip() or name != name.strip():
+        raise ValueError(f"{cls.__name__} needs a class attribute name = '...' to register")
+    if any(char in name for char in "[]:,= "):
+        raise ValueError(f"controller name {name!r} may not hold [ ] : , = or spaces")
+    if name in CONTROLLERS:
+        raise ValueError(f"controller name {name!r} is taken by {CONTROLLERS[name].__name__}")
+    CONTROLLERS[name] = cls
+    return cls
+
+
 def parameters(name: str) -> list[str]:
     """Names of the keyword parameters that controller ``name`` accepts."""
     signature = inspect.signature(_lookup(name).__init__)
