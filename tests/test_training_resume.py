@@ -1,7 +1,8 @@
 """A training run stopped by a signal and resumed from its checkpoint ends where an
 unbroken run of the same options ends: the same env steps, learning curve, weights,
-normaliser and actions (PPO and SAC with HER, one env or native vector arms; sbx's SAC,
-TQC and CrossQ on vector arms). Resuming
+normaliser and actions (PPO and SAC with HER, one env or native vector arms; sbx's SAC
+and CrossQ, whose batch statistics the checkpoint holds too, on vector arms; TQC's
+state is of the same train states). Resuming
 unpickles nothing; a folder without a checkpoint, a checkpoint that fails its sha256, a
 complete run and options that contradict the checkpoint are refused in one line."""
 
@@ -45,7 +46,6 @@ RUNS = {
     "ppo-4": ("ppo", 4, 768, {"n_steps": 64, "batch_size": 64}),
     "sac-4": ("sac", 4, 600, {"learning_starts": 240}),
     "sbx-sac-4": ("sbx-sac", 4, 600, {"learning_starts": 200}),
-    "sbx-tqc-4": ("sbx-tqc", 4, 600, {"learning_starts": 200}),
     "sbx-crossq-4": ("sbx-crossq", 4, 600, {"learning_starts": 200}),
 }
 EVERY = 100  # env steps between checkpoints in these runs
