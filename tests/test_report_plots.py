@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pkm_gym.benchmarks.analysis import report
+from pkm_gym.benchmarks.analysis import episode_plots, plotting, report
 from pkm_gym.benchmarks.analysis.report import COLUMN_MEANINGS, summarise, summary_markdown
 
 
@@ -45,7 +45,8 @@ def _records(longest: int) -> list[dict]:
 def figures(monkeypatch) -> list:
     """The figures the report saves, kept open for the test."""
     kept: list = []
-    monkeypatch.setattr(report, "save_figure", lambda figure, path: kept.append(figure))
+    for module in (plotting, episode_plots):
+        monkeypatch.setattr(module, "save_figure", lambda figure, path: kept.append(figure))
     return kept
 
 

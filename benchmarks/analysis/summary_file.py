@@ -2,7 +2,7 @@
 figures and tables redrawn from a published summary without its episode records (a
 vision run's ``episodes.jsonl`` is 36 MB and left out of git). Columns the file lacks
 (it may come from an older report) are None; rates without their interval bounds get
-them from the counts (``report.rate_intervals``: a Wilson interval needs only the rate
+them from the counts (``summary_rows.rate_intervals``: a Wilson interval needs only the rate
 and ``episodes``)."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import csv
 from pathlib import Path
 from typing import Any
 
-from .report import COLUMNS, RATE_COLUMNS, rate_intervals
+from .summary_rows import COLUMNS, RATE_COLUMNS, rate_intervals
 
 #: Columns kept as text; ``episodes`` is a count; every other column is a number.
 TEXT_COLUMNS = ("suite", "controller", "failures")
@@ -26,7 +26,7 @@ def _value(column: str, text: str | None) -> Any:
 
 
 def read_summary_csv(path: Path) -> list[dict[str, Any]]:
-    """The rows of the ``summary.csv`` at ``path``, typed as ``report.summarise`` makes
+    """The rows of the ``summary.csv`` at ``path``, typed as ``summary_rows.summarise`` makes
     them; ValueError naming the file when it lacks the rows' identity and rates."""
     with path.open(newline="", encoding="utf-8") as handle:
         table = list(csv.DictReader(handle))

@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import to_rgba
 
-from ..analysis.report import save_figure
+from ..analysis.plotting import save_figure
 from .common import (
     EYE_IN_HAND_ENV,
     TWO_DOF_EYE_IN_HAND,

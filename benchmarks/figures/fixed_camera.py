@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap, to_rgba
 
-from ..analysis.report import save_figure
+from ..analysis.plotting import save_figure
 from .common import (
     FIXED_CAMERA_ENV,
     TWO_DOF_FIXED_CAMERA,

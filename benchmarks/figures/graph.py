@@ -10,7 +10,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..analysis.report import save_figure
+from ..analysis.plotting import save_figure
 from .maps import GridSample
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from pkm_gym import controllers
 
-from ..analysis.report import save_figure
+from ..analysis.plotting import save_figure
 from ..harness.episode import Episode
 from .common import (
     FIXED_CAMERA_ENV,

@@ -13,7 +13,8 @@ import numpy as np
 
 from pkm_gym import controllers
 
-from ..analysis.report import plot_tangents, save_figure
+from ..analysis.episode_plots import plot_tangents
+from ..analysis.plotting import save_figure
 from ..harness.episode import Episode
 from .common import FIXED_CAMERA_ENV, FigureCheck, Sampling
 

@@ -13,7 +13,7 @@ from pkm_gym.kinematics import forward_kinematics
 from pkm_gym.robots.puma560 import PUMA560
 from pkm_gym.tasks import TABLE_2_1_HELD
 
-from ..analysis.report import save_figure
+from ..analysis.plotting import save_figure
 from .common import (
     FIXED_CAMERA_ENV,
     TWO_DOF_FIXED_CAMERA,

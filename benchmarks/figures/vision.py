@@ -17,8 +17,10 @@ import numpy as np
 
 from pkm_gym.atomic_files import write_text_atomic
 
-from ..analysis.report import save_figure, summarise, summary_csv, summary_markdown
+from ..analysis.plotting import save_figure
 from ..analysis.summary_file import read_summary_csv
+from ..analysis.summary_rows import summarise
+from ..analysis.summary_tables import summary_csv, summary_markdown
 from ..harness.run_folder import SUITES_FILE
 from ..harness.suite_toml import load_suites
 from ..records import EPISODES, read_records

@@ -9,7 +9,7 @@ from typing import Any
 
 from pkm_gym.atomic_files import write_text_atomic
 
-from ..analysis.report import plot_episode_error, plot_tangents
+from ..analysis.episode_plots import plot_episode_error, plot_tangents
 from ..harness.suites import LOCAL_TASKS, Suite
 from .video_episode import pose_text, record_video
 
