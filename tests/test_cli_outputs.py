@@ -10,8 +10,10 @@ import re
 import pytest
 from PIL import Image
 
-from pkm_gym import cli
 from pkm_gym.cli import main
+from pkm_gym.cli.arguments import FPS_HELP
+from pkm_gym.cli.outputs import count
+from pkm_gym.cli.train_shared import train_summary
 
 ENV = "pkm_gym/Puma560EyeToHand-v0"
 TASK = ["--env", ENV, "--env-kwargs", '{"n_joints": 3}']
@@ -97,7 +99,7 @@ def test_a_video_into_a_new_folder_reports_the_frames_its_gif_holds(tmp_path, ca
 
 
 def test_counts_are_singular_for_one() -> None:
-    assert [cli._count(n, "episode") for n in (0, 1, 2)] == [
+    assert [count(n, "episode") for n in (0, 1, 2)] == [
         "0 episodes",
         "1 episode",
         "2 episodes",
@@ -108,7 +110,7 @@ def test_the_fps_help_gives_the_video_modules_numbers() -> None:
     from pkm_gym.envs.pkm_env import PKMEnv
     from pkm_gym.video import HOLD_FIRST_S, HOLD_LAST_S, MIN_FPS, MIN_SECONDS, MOTION_S
 
-    text = cli.FPS_HELP
+    text = FPS_HELP
     natural = PKMEnv.metadata["render_fps"]
     assert f"the env's {natural}," in text and f"at {natural} fps" in text
     assert f"fill {MOTION_S:g} s" in text and f"({MIN_FPS:g} fps at the slowest)" in text
@@ -135,7 +137,7 @@ def test_train_prints_json_numbers_and_the_files_sb3_folder_loads(tmp_path) -> N
         episodes=12,
         final_success_rate=0.25,
     )
-    summary = json.loads(json.dumps(cli._train_summary(result)))
+    summary = json.loads(json.dumps(train_summary(result)))
     assert (summary["steps_done"], summary["wall_s"], summary["episodes"]) == (1000, 190.7, 12)
     assert summary["final_success_rate"] == 0.25 and summary["vecnormalize"] is None
     assert summary["controller"] == f"sb3:{tmp_path}"
@@ -144,4 +146,4 @@ def test_train_prints_json_numbers_and_the_files_sb3_folder_loads(tmp_path) -> N
         str(tmp_path / WEIGHTS_FILE),
     ]
     (tmp_path / "vecnormalize.json").write_text("{}")
-    assert cli._train_summary(result)["controller_files"][-1] == str(tmp_path / "vecnormalize.json")
+    assert train_summary(result)["controller_files"][-1] == str(tmp_path / "vecnormalize.json")

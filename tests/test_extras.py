@@ -8,6 +8,7 @@ import pytest
 
 import pkm_gym  # noqa: F401
 from pkm_gym import cli, controllers, extras
+from pkm_gym.cli import bench
 
 
 @pytest.fixture
@@ -27,7 +28,7 @@ def test_bench_skips_a_suites_own_policies_with_one_line(no_rl, monkeypatch, cap
     monkeypatch.setattr("pkm_gym.extras.has_extra", lambda name: name != "rl")
     (smoke,) = get_suite("smoke")
     assert any(spec.startswith("sb3:") for spec in smoke.extra_controllers)
-    (kept,) = cli._without_missing_policies([smoke])
+    (kept,) = bench._without_missing_policies([smoke])
     assert not any(spec.startswith("sb3:") for spec in kept.specs)
     assert kept.controllers == smoke.controllers
     err = capsys.readouterr().err.strip().splitlines()

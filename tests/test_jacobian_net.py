@@ -274,7 +274,8 @@ def test_a_second_training_run_into_a_running_ones_folder_is_refused(tmp_path, c
     """A training run writes its files only at the end, so it holds a lock on its folder
     while it runs: a second run into it is refused in one line, --force or not."""
     from pkm_gym.benchmarks.harness.run_folder import run_lock
-    from pkm_gym.cli import TRAIN_LOCK, main
+    from pkm_gym.cli import main
+    from pkm_gym.cli.train_shared import TRAIN_LOCK
 
     out = tmp_path / "run"
     argv = ["train", "--algo", "jacobian", "--env", ENV_ID, "--env-kwargs", json.dumps(KWARGS)]

@@ -27,6 +27,7 @@ from safetensors.numpy import load_file  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
 from pkm_gym import cli, controllers  # noqa: E402
+from pkm_gym.cli.train_shared import CHECKPOINT_EVERY  # noqa: E402
 from pkm_gym.controllers.learning.state.checkpoints import (  # noqa: E402
     CHECKPOINT_DIR,
     DEFAULT_EVERY,
@@ -196,7 +197,7 @@ def test_the_cli_refuses_options_that_contradict_the_checkpoint(tmp_path, capsys
 
 
 def test_the_cli_default_is_the_trainers() -> None:
-    assert cli.CHECKPOINT_EVERY == DEFAULT_EVERY
+    assert CHECKPOINT_EVERY == DEFAULT_EVERY
 
 
 def test_sigterm_stops_the_cli_at_a_checkpoint_and_resume_finishes(tmp_path) -> None:

@@ -1,4 +1,4 @@
-"""``pkm-gym view``: the command's work once its arguments are parsed (``pkm_gym.cli``
+"""``pkm-gym view``: the command's work once its arguments are parsed (``pkm_gym.cli.view``
 defines them)."""
 
 from __future__ import annotations

@@ -1,0 +1,93 @@
+"""``pkm-gym train`` of the trainers that checkpoint at boundaries of their own loop:
+DAgger and BC (iterations) and the learned Jacobian (epochs), started and resumed."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from pkm_gym.cli.train_shared import boundary_run_done, command_line
+
+
+def start_imitation(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
+    """DAgger (or BC: beta 1 throughout) from pkm, ``--steps`` env steps of collection."""
+    from pkm_gym.controllers.learning.imitation import DaggerConfig, imitate
+
+    arms = args.num_envs if args.num_envs > 1 else DaggerConfig.arms
+    iterations = max(1, args.steps // (arms * DaggerConfig.horizon))
+    config = DaggerConfig(
+        iterations=iterations, arms=arms, beta_decay=1.0 if args.algo == "bc" else 0.5
+    )
+    record = imitate(
+        env_id,
+        env_kwargs,
+        args.out,
+        config,
+        seed=args.seed,
+        command=command_line(),
+        checkpoint_every=args.checkpoint_every,
+        max_wall_s=args.max_wall_s,
+    )
+    return boundary_run_done(record, args.out, "iterations", record["final_eval"])
+
+
+def continue_imitation(args: argparse.Namespace, folder: Path, run: dict[str, Any]) -> int:
+    """``train --resume DIR`` of DAgger or BC: on from its checkpoint to its iterations,
+    or to those of a new ``--steps`` (env steps of ``arms * horizon`` an iteration)."""
+    from pkm_gym.controllers.learning.imitation import resume_imitation
+
+    config = run["config"]
+    iterations = None
+    if args.steps is not None:
+        iterations = max(1, args.steps // (config["arms"] * config["horizon"]))
+    record = resume_imitation(
+        folder,
+        iterations,
+        command_line(),
+        checkpoint_every=args.checkpoint_every,
+        max_wall_s=args.max_wall_s,
+    )
+    return boundary_run_done(record, folder, "iterations", record["final_eval"])
+
+
+def start_jacobian(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
+    """A learned Jacobian (controllers/learning/jacobian_training.py) from ``--steps``
+    random moves of ``--num-envs`` arms (default 1024)."""
+    from pkm_gym.controllers.learning.jacobian_training import JacobianConfig, teach_jacobian
+
+    arms = args.num_envs if args.num_envs > 1 else JacobianConfig.arms
+    config = JacobianConfig(moves=args.steps, arms=arms)
+    record = teach_jacobian(
+        env_id,
+        env_kwargs,
+        args.out,
+        config,
+        args.seed,
+        command_line(),
+        progress=not args.quiet,
+        checkpoint_every=args.checkpoint_every,
+        max_wall_s=args.max_wall_s,
+    )
+    return boundary_run_done(record, args.out, "epochs", record["final_check"])
+
+
+def continue_jacobian(args: argparse.Namespace, folder: Path, run: dict[str, Any]) -> int:
+    """``train --resume DIR`` of a learned Jacobian: its moves collected again, then the
+    fit from its checkpoint to its last epoch."""
+    from pkm_gym.controllers.learning.jacobian_training import resume_jacobian
+
+    moves = run["config"]["moves"]
+    if args.steps is not None and args.steps != moves:
+        raise ValueError(
+            f"--steps {args.steps}: the learned Jacobian in {folder} is fitted to its "
+            f"{moves} moves, over a schedule of its epochs; leave --steps out"
+        )
+    record = resume_jacobian(
+        folder,
+        command_line(),
+        progress=not args.quiet,
+        checkpoint_every=args.checkpoint_every,
+        max_wall_s=args.max_wall_s,
+    )
+    return boundary_run_done(record, folder, "epochs", record["final_check"])
