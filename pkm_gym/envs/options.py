@@ -24,7 +24,10 @@ MIN_IMAGE_SIZE = 32  # px, either side
 MIN_IMAGE_FEATURE_SIZE = (200, 150)  # px: smaller frames blur markers into each other
 
 
-def _one_of(*allowed: int):
+def one_of(*allowed: int) -> AfterValidator:
+    """The mark of an option that takes only the ``allowed`` integers:
+    ``Annotated[int, one_of(2, 3)]``."""
+
     def check(value: int) -> int:
         if value not in allowed:
             raise ValueError(f"must be one of {list(allowed)}")
@@ -68,13 +71,14 @@ class RenderModes(list):
 
 @dataclass(frozen=True, config=ConfigDict(strict=True, allow_inf_nan=False))
 class EnvOptions:
-    """Every ``gym.make`` option of a pkm-gym env, with its unit (README, "Env options")."""
+    """Every ``gym.make`` option of a pkm-gym env, with its unit (README, "Env options");
+    ``PKMEnv.__init__`` and ``PKMVectorEnv.__init__`` spell them out, in this order."""
 
     robot: str = "puma560"
     camera: Literal["eye_to_hand", "eye_in_hand"] = "eye_to_hand"
-    n_joints: Annotated[int, _one_of(2, 3, 6, 7)] = 6  # 7 needs a 7-joint arm (the Panda)
+    n_joints: Annotated[int, one_of(2, 3, 6, 7)] = 6  # 7 needs a 7-joint arm (the Panda)
     features: Literal["model", "image"] = "model"
-    n_markers: Annotated[int, _one_of(1, 3, 4)] | None = None
+    n_markers: Annotated[int, one_of(1, 3, 4)] | None = None
     landmarks: Literal["board", "far"] = "board"
     control: Literal["kinematic", "position"] = "kinematic"
     image_size: Annotated[tuple[int, int], Field(strict=False)] = (640, 480)
@@ -191,6 +195,25 @@ class EnvOptions:
             name = str(first["loc"][0])
             reason = first["msg"].removeprefix("Value error, ")
             raise ValueError(f"{name}={kwargs[name]!r} is not valid: {reason}") from None
+
+
+#: The options' names, in ``EnvOptions``' field order (the envs' signatures' order).
+FIELDS: tuple[str, ...] = tuple(EnvOptions.__dataclass_fields__)
+
+
+def given_options(
+    values: Mapping[str, Any], defaults: Mapping[str, Any], deprecated: Mapping[str, Any]
+) -> dict[str, Any]:
+    """What an ``__init__`` that spells every option out passes to ``from_kwargs``, as
+    if its caller's kwargs had gone there unchanged: of its ``values`` (``locals()``)
+    the options other than their default's own object (``defaults``: its
+    ``__kwdefaults__``), then its ``**deprecated`` (renamed options, and unknown ones
+    for ``from_kwargs`` to refuse). A caller's value is never the default's own object
+    but where it is that value anyway (``None``, a bool, a small int); so a renamed
+    option meets its new name only where the caller gave that (``goal_radius`` with
+    ``start_within_rad`` is refused; ``camera_jitter`` fills in the jitter left out)."""
+    given = {name: values[name] for name in FIELDS if values[name] is not defaults[name]}
+    return {**given, **deprecated}
 
 
 def reset_options(options: Any, known: tuple[str, ...]) -> dict[str, Any]:

@@ -17,16 +17,28 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium.envs.registration import EnvSpec
+from pydantic import Field
 
 from pkm_gym.assets import load_model, mjcf_dir
 from pkm_gym.envs.occlusion import LostCounter, detect_tracked, partial_features
-from pkm_gym.envs.options import RENDER_MODES, EnvOptions, RenderModes, reset_options
+from pkm_gym.envs.options import (
+    RENDER_MODES,
+    EnvOptions,
+    NonNegative,
+    Positive,
+    RenderMode,
+    RenderModes,
+    StartWithin,
+    given_options,
+    one_of,
+    reset_options,
+)
 from pkm_gym.envs.pose_error import PoseFrame
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.scene_render import SceneRenderer
@@ -45,7 +57,7 @@ POSITION_SUBSTEPS = 25  # MuJoCo steps of 2 ms per env step in "position" contro
 
 class PKMEnv(gym.Env):
     """Goal-conditioned visual servoing of a PUMA 560 or Kawasaki Js-10 (see module doc;
-    every option: ``pkm_gym.envs.options.EnvOptions`` and the README).
+    every option: the signature, ``pkm_gym.envs.options.EnvOptions`` and the README).
 
     Observation (Dict, float32): ``observation`` = features normalised to [-1, 1] by
     the image size, joint positions normalised by their limits, visibility mask;
@@ -65,9 +77,51 @@ class PKMEnv(gym.Env):
         "render_fps": int(round(1 / STEP_SECONDS)),
     }
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        *,
+        robot: str = "puma560",
+        camera: Literal["eye_to_hand", "eye_in_hand"] = "eye_to_hand",
+        n_joints: Annotated[int, one_of(2, 3, 6, 7)] = 6,
+        features: Literal["model", "image"] = "model",
+        n_markers: Annotated[int, one_of(1, 3, 4)] | None = None,
+        landmarks: Literal["board", "far"] = "board",
+        control: Literal["kinematic", "position"] = "kinematic",
+        image_size: Annotated[tuple[int, int], Field(strict=False)] = (640, 480),
+        max_step: Annotated[float, Field(gt=0, le=3.15)] = 0.05,
+        success_px: Positive = 1.0,
+        pixel_noise: Annotated[float, Field(ge=0, le=20)] = 0.0,
+        camera_jitter_m: Annotated[float, Field(ge=0, le=0.1)] = 0.0,
+        camera_jitter_rad: Annotated[float, Field(ge=0, le=0.35)] = 0.0,
+        random_camera: bool = False,
+        pose_observable: bool = False,
+        camera_error_m: Annotated[float, Field(ge=0, le=0.5)] = 0.0,
+        camera_error_deg: Annotated[float, Field(ge=0, le=45)] = 0.0,
+        focal_error_pct: Annotated[float, Field(ge=0, le=50)] = 0.0,
+        on_lost: Literal["end", "continue"] = "continue",
+        lost_steps: Annotated[int, Field(ge=1, le=1000)] = 30,
+        reward: Literal["dense", "sparse", "log"] = "dense",
+        error_obs: bool = False,
+        terminate_on_success: bool = True,
+        margin_px: NonNegative = 30.0,
+        start_within_rad: StartWithin = 1.0,
+        image_obs: bool = False,
+        render_mode: RenderMode | None = None,
+        render_camera: Literal["task", "scene"] = "task",
+        render_overlay: bool = True,
+        privileged_info: bool = False,
+        **deprecated: Any,
+    ) -> None:
+        """Every option of ``EnvOptions``, keyword only, in its order (units, ranges and
+        meaning: ``pkm_gym.envs.options`` and docs/environments.md), validated there.
+        The signature is written out by hand, so that ``help(PKMEnv)`` and an IDE show
+        each option with its type and default; tests/test_env_signature.py holds it
+        equal to ``EnvOptions``. ``**deprecated``: the renamed ``goal_radius`` and
+        ``camera_jitter``, taken with a DeprecationWarning; any other name is refused
+        with the TypeError that lists the options."""
         self._spec: EnvSpec | None = None  # set by gym.make
-        self.options = opts = EnvOptions.from_kwargs(**kwargs)
+        given = given_options(locals(), PKMEnv.__init__.__kwdefaults__, deprecated)
+        self.options = opts = EnvOptions.from_kwargs(**given)
         self.robot = get_robot(opts.robot)
         self.view = get_view(opts.camera)
         self.camera_name = self.view.mjcf_camera

@@ -69,7 +69,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import mujoco
 import numpy as np
@@ -77,11 +77,21 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from pydantic import Field
 
 from pkm_gym import compiled_step
 from pkm_gym.assets import load_model
 from pkm_gym.envs.camera_pose import CameraPose
-from pkm_gym.envs.options import EnvOptions, reset_options
+from pkm_gym.envs.options import (
+    EnvOptions,
+    NonNegative,
+    Positive,
+    RenderMode,
+    StartWithin,
+    given_options,
+    one_of,
+    reset_options,
+)
 from pkm_gym.envs.pose_error import chain_pose, pose_error_between
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
@@ -139,8 +149,42 @@ class PKMVectorEnv(VectorEnv):
         max_episode_steps: int | None = MAX_EPISODE_STEPS,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         compiled: bool | None = None,
-        **kwargs: Any,
+        *,
+        robot: str = "puma560",
+        camera: Literal["eye_to_hand", "eye_in_hand"] = "eye_to_hand",
+        n_joints: Annotated[int, one_of(2, 3, 6, 7)] = 6,
+        features: Literal["model", "image"] = "model",
+        n_markers: Annotated[int, one_of(1, 3, 4)] | None = None,
+        landmarks: Literal["board", "far"] = "board",
+        control: Literal["kinematic", "position"] = "kinematic",
+        image_size: Annotated[tuple[int, int], Field(strict=False)] = (640, 480),
+        max_step: Annotated[float, Field(gt=0, le=3.15)] = 0.05,
+        success_px: Positive = 1.0,
+        pixel_noise: Annotated[float, Field(ge=0, le=20)] = 0.0,
+        camera_jitter_m: Annotated[float, Field(ge=0, le=0.1)] = 0.0,
+        camera_jitter_rad: Annotated[float, Field(ge=0, le=0.35)] = 0.0,
+        random_camera: bool = False,
+        pose_observable: bool = False,
+        camera_error_m: Annotated[float, Field(ge=0, le=0.5)] = 0.0,
+        camera_error_deg: Annotated[float, Field(ge=0, le=45)] = 0.0,
+        focal_error_pct: Annotated[float, Field(ge=0, le=50)] = 0.0,
+        on_lost: Literal["end", "continue"] = "continue",
+        lost_steps: Annotated[int, Field(ge=1, le=1000)] = 30,
+        reward: Literal["dense", "sparse", "log"] = "dense",
+        error_obs: bool = False,
+        terminate_on_success: bool = True,
+        margin_px: NonNegative = 30.0,
+        start_within_rad: StartWithin = 1.0,
+        image_obs: bool = False,
+        render_mode: RenderMode | None = None,
+        render_camera: Literal["task", "scene"] = "task",
+        render_overlay: bool = True,
+        privileged_info: bool = False,
+        **deprecated: Any,
     ) -> None:
+        """The vector env's own arguments, then every option of ``EnvOptions``, keyword
+        only, written out as ``PKMEnv`` writes them (tests/test_env_signature.py holds
+        them equal); ``**deprecated`` as there."""
         num_envs = _count("num_envs", num_envs, "")
         if compiled is not None and not isinstance(compiled, bool):
             raise ValueError(f"compiled={compiled!r} is not valid: must be None, True or False")
@@ -148,7 +192,8 @@ class PKMVectorEnv(VectorEnv):
             raise ValueError('compiled=True needs numba: pip install "pkm-gym[fast]"')
         mode = _autoreset_mode(autoreset_mode)
         self.metadata = {**self.metadata, "autoreset_mode": mode}
-        self.options = opts = EnvOptions.from_kwargs(**kwargs)
+        given = given_options(locals(), PKMVectorEnv.__init__.__kwdefaults__, deprecated)
+        self.options = opts = EnvOptions.from_kwargs(**given)
         for name, needed in UNBATCHED.items():
             if getattr(opts, name) != needed:
                 raise ValueError(
