@@ -5,7 +5,9 @@ landmarks fixed in the scene. The action is the report's joint displacement delt
 (rad), scaled to [-1, 1] by ``max_step``; features are the image coordinates (px) of the
 tracked points, ordered (x0, y0, x1, y1, ...). The env wires the parts together: options
 (``options``), the perceptual map (``pkm_gym.sensor``), the task family and its sampling
-(``pkm_gym.tasks``), the reward (``reward``) and the frames (``scene_render``).
+(``pkm_gym.tasks``), the reward (``reward``) and the frames (``scene_render``); its
+measurement, its observation and info, and its rendering are parts of their own
+(``env_features``, ``env_observation``, ``env_rendering``).
 
 A ``copy.deepcopy`` or pickle of an env holds its whole state (MuJoCo data, model,
 generators, task), so the copy continues the episode bit for bit; only the offscreen
@@ -15,7 +17,6 @@ renderer is not copied (the copy opens its own when it first renders).
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import replace
 from typing import Annotated, Any, Literal
 
@@ -26,7 +27,10 @@ from gymnasium.envs.registration import EnvSpec
 from pydantic import Field
 
 from pkm_gym.assets import load_model, mjcf_dir
-from pkm_gym.envs.occlusion import LostCounter, detect_tracked, partial_features
+from pkm_gym.envs.env_features import EnvFeatures
+from pkm_gym.envs.env_observation import EnvObservation
+from pkm_gym.envs.env_rendering import EnvRendering
+from pkm_gym.envs.occlusion import LostCounter
 from pkm_gym.envs.options import (
     RENDER_MODES,
     EnvOptions,
@@ -42,20 +46,20 @@ from pkm_gym.envs.options import (
 from pkm_gym.envs.pose_error import PoseFrame
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.scene_render import SceneRenderer
-from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
+from pkm_gym.envs.spaces import env_spaces, joint_normaliser
 from pkm_gym.envs.task_camera import TaskCamera
 from pkm_gym.measurement import ServoSpec, commanded_angles_one
 from pkm_gym.mjcf_builder import compile_model, model_file_name
 from pkm_gym.registry import EYE_TO_HAND, get_view
 from pkm_gym.robots import get_robot, get_style
-from pkm_gym.sensor import Sensor, tracked_points
+from pkm_gym.sensor import tracked_points
 from pkm_gym.tasks import draw_task, task_spec
 
 STEP_SECONDS = 0.05  # simulated time of one env step, s (render_fps = 20)
 POSITION_SUBSTEPS = 25  # MuJoCo steps of 2 ms per env step in "position" control
 
 
-class PKMEnv(gym.Env):
+class PKMEnv(EnvFeatures, EnvObservation, EnvRendering, gym.Env):
     """Goal-conditioned visual servoing of a PUMA 560 or Kawasaki Js-10 (see module doc;
     every option: the signature, ``pkm_gym.envs.options.EnvOptions`` and the README).
 
@@ -122,12 +126,19 @@ class PKMEnv(gym.Env):
         self._spec: EnvSpec | None = None  # set by gym.make
         given = given_options(locals(), PKMEnv.__init__.__kwdefaults__, deprecated)
         self.options = opts = EnvOptions.from_kwargs(**given)
+        self._set_up_task(opts)
+        self._set_up_model(opts)
+        self._set_up_step(opts)
+        self._set_up_episode()
+
+    def _set_up_task(self, opts: EnvOptions) -> None:
+        """The arm, the view and the task family of the options."""
         self.robot = get_robot(opts.robot)
         self.view = get_view(opts.camera)
         self.camera_name = self.view.mjcf_camera
         self.n_joints, self.n_points = opts.n_joints, opts.points
         self.n_features = 2 * self.n_points
-        self.image_size = width, height = opts.image_size
+        self.image_size = opts.image_size
         self.max_step, self.success_px = opts.max_step, opts.success_px
         self.render_mode, self.render_camera = opts.render_mode, opts.render_camera
         self.render_overlay = opts.render_overlay
@@ -141,6 +152,10 @@ class PKMEnv(gym.Env):
             opts.features,
             opts.pose_observable,
         )
+
+    def _set_up_model(self, opts: EnvOptions) -> None:
+        """The MuJoCo model and data, the sensor and the camera's calibration."""
+        width, height = opts.image_size
         self.model = _load_model(self.robot.name, opts.pose_observable)
         if width > self.model.vis.global_.offwidth or height > self.model.vis.global_.offheight:
             raise ValueError(f"image_size={opts.image_size!r} exceeds the offscreen buffer")
@@ -161,6 +176,9 @@ class PKMEnv(gym.Env):
         self.q_low, self.q_high = np.array(self.task.q_low), np.array(self.task.q_high)
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)  # camera poses valid before any reset
+
+    def _set_up_step(self, opts: EnvOptions) -> None:
+        """The reward, the spaces and the step's constants."""
         self.reward_fn = FeatureReward(opts.reward, self.image_size, self.n_points, opts.success_px)
         self._q_gain, self._q_offset = joint_normaliser(
             self.q_low[self.active], self.q_high[self.active]
@@ -174,6 +192,7 @@ class PKMEnv(gym.Env):
         self._model_step = opts.features == "model"
         self._count_lost = opts.on_lost == "continue"
         self._end_on_success = opts.terminate_on_success
+        width, height = opts.image_size
         self._corner = (float(width), float(height))
         self.action_space, self.observation_space = env_spaces(self.n_joints, self.n_points, opts)
         self.servo_spec = ServoSpec(
@@ -185,6 +204,8 @@ class PKMEnv(gym.Env):
             self.image_size,
         )
 
+    def _set_up_episode(self) -> None:
+        """The renderer and the state of an episode before its first reset."""
         self.frames = SceneRenderer(
             self.model, self.image_size, self.camera_name, self.hidden_groups
         )
@@ -234,155 +255,7 @@ class PKMEnv(gym.Env):
         """The action in [-1, 1] (float32) that commands ``dq`` rad, clipped."""
         return np.clip(np.asarray(dq, dtype=float) / self.max_step, -1.0, 1.0).astype(np.float32)
 
-    # ----- kinematics and features -----------------------------------------------------
-    def _make_sensor(self) -> Sensor:
-        """The sensor of the model's camera as it is now (focal length, hand-eye pose)."""
-        o = self.options
-        return Sensor(self.robot, self.model, self.view, self._points, o.image_size, o.pixel_noise)
-
-    def _set_q(self, data: mujoco.MjData, q: np.ndarray) -> None:
-        data.qpos[:] = q
-        mujoco.mj_kinematics(self.model, data)
-        mujoco.mj_camlight(self.model, data)
-
-    def _model_features(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """Projected pixels (k, 2) and depths (k,) of the tracked sites (the reference:
-        ``PinholeCamera.project``)."""
-        return self.sensor.project_reference(data)
-
-    def _project_sites(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """The same numbers as ``_model_features`` with a few numpy calls."""
-        return self.sensor.project_data(data)
-
-    def _features(self, data: mujoco.MjData) -> tuple[list[float], np.ndarray, str | None]:
-        """Pixel features (2k floats, px), visibility (k,; ``_all_visible`` when every
-        point is inside the image), and a failure reason or None."""
-        pixels = self.sensor.pixels_data(data) if self._model_step else None
-        if pixels is None:  # image features, or a point behind the camera
-            projected, depths = self.sensor.project_data(data)
-            if depths.min() <= 0:
-                return np.nan_to_num(projected.ravel()).tolist(), depths > 0, "behind_camera"
-            if not self._model_step:
-                detected = self._detect(data, projected)
-                if isinstance(detected, tuple):
-                    return detected
-                pixels = detected
-        pixels = self.sensor.add_noise_flat(pixels, self.np_random)
-        width, height = self._corner
-        for i in range(0, self.n_features, 2):
-            if not (0.0 <= pixels[i] <= width and 0.0 <= pixels[i + 1] <= height):
-                points = np.array(pixels).reshape(-1, 2)
-                inside = ((points >= 0.0) & (points <= self.sensor.image_corner)).all(axis=1)
-                return pixels, inside, "left_image"
-        return pixels, self._all_visible, None  # all inside: the common case
-
-    def _detect(
-        self, data: mujoco.MjData, projected: np.ndarray
-    ) -> list[float] | tuple[list[float], np.ndarray, str | None]:
-        """Image features: the markers' centroids in ``data``'s frame (2k floats, px,
-        before noise), or, when some were not detected, ``_features``'s answer."""
-        tracking = data is self.data and self._tracking
-        previous = self.features_px.reshape(-1, 2) if tracking else None
-        frame, lost = self._feature_frame(data), self._lost.steps > 0
-        found = detect_tracked(frame, previous, lost, self.sensor.colours)
-        if not found.visible.all():
-            if self.options.on_lost == "continue" and data is self.data:
-                pixels, visible, failure = partial_features(
-                    self.sensor, found, projected, previous, self.np_random
-                )
-                return pixels.tolist(), visible, failure
-            kept = np.where(found.visible[:, None], found.centroids, projected)
-            return kept.ravel().tolist(), found.visible, "features_lost"
-        return found.centroids.ravel().tolist()
-
-    def _feature_frame(self, data: mujoco.MjData) -> np.ndarray:
-        return self.frames.feature_frame(data)
-
-    def feature_jacobian(self, q: np.ndarray | None = None) -> np.ndarray:
-        """Privileged: exact Jacobian (2k, n_joints), px/rad, of the model features with
-        respect to the controlled joints at ``q`` (rad, all joints; default: the
-        current q, from the poses MuJoCo holds); see ``Sensor.jacobian``."""
-        if q is None:
-            return self.sensor.jacobian_data(self.data)[:, self.active]
-        return self.sensor.jacobian(np.asarray(q, dtype=float), self.data)[:, self.active]
-
-    def pose_error_between(self, q: np.ndarray, q_goal: np.ndarray) -> np.ndarray:
-        """Privileged: ``privileged_pose_error`` (position m, rotation angle rad) of the
-        hand, eye-in-hand the wrist camera, at ``q`` from its pose at ``q_goal`` (rad,
-        all joints), computed on scratch data: the episode is not touched."""
-        now, goal = mujoco.MjData(self.model), mujoco.MjData(self.model)
-        for data, angles in ((now, q), (goal, q_goal)):
-            data.qpos[:] = angles
-            mujoco.mj_kinematics(self.model, data)
-            mujoco.mj_camlight(self.model, data)
-        return self._pose_frame.error(now, goal)
-
     # ----- Gymnasium API ------------------------------------------------------------------
-    def _observation(self, q: list[float]) -> dict[str, np.ndarray]:
-        """The observation at the controlled joints' angles ``q`` (rad) and the features
-        ``_set_features`` stored."""
-        q_norm = [
-            angle * gain - offset for angle, (gain, offset) in zip(q, self._q_norm, strict=True)
-        ]
-        if not self._kinematic:  # the dynamics may overshoot a limit
-            q_norm = [min(max(value, -1.0), 1.0) for value in q_norm]
-        observation = np.array(self._achieved + q_norm + self._visible, dtype=np.float32)
-        obs = {
-            "observation": observation,
-            "achieved_goal": observation[: self.n_features].copy(),
-            "desired_goal": self._desired32.copy(),
-        }
-        if self.options.error_obs:
-            achieved = np.array(self._achieved)
-            obs["error"] = error_observation(achieved, self._desired32, self.reward_fn.scale)
-        if self.options.image_obs:
-            obs["image"] = self._feature_frame(self.data)
-        return obs
-
-    def compute_reward(
-        self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
-    ) -> np.ndarray:
-        """Dense: minus the RMS point error in normalised image units; sparse: -1 where the
-        RMS point error exceeds ``success_px``, else 0. Works on batches."""
-        return self.reward_fn(achieved_goal, desired_goal)
-
-    def _set_features(self, features: list[float], visible: np.ndarray) -> None:
-        self.features_px = np.array(features)
-        if visible is self._all_visible:  # every point inside: normalised within [-1, 1]
-            self._visible = self._ones
-            self._achieved = [
-                px * s - 1.0 for px, s in zip(features, self._inverse_scale, strict=True)
-            ]
-        else:
-            self._visible = visible.astype(float).tolist()
-            self._achieved = self.reward_fn.normalise(self.features_px).tolist()
-
-    def _info(self, failure: str | None, clipped: bool, rms_px: float) -> dict[str, Any]:
-        """``rms_px``: the RMS point error of the observation's normalised features, the
-        number ``compute_reward`` sees."""
-        if self._visible is self._ones:  # every point seen (``_set_features``)
-            hidden, any_hidden = np.zeros(self.n_points, dtype=bool), False
-        else:
-            hidden = np.array(self._visible) == 0.0
-            any_hidden = bool(hidden.any())
-        info: dict[str, Any] = {
-            "features_px": self.features_px.reshape(-1, 2).copy(),
-            "goal_px": self.goal_px.reshape(-1, 2).copy(),
-            "hidden": hidden,
-            "rms_px": rms_px,
-            "is_success": failure is None and rms_px <= self.success_px and not any_hidden,
-            "failure": failure,
-            "joint_limit": clipped,
-        }
-        if self.options.privileged_info:
-            start = time.perf_counter()
-            info["privileged_jacobian"] = self.feature_jacobian()
-            info["privileged_q"] = self.data.qpos[self.active]
-            info["privileged_q_goal"] = self.q_goal[self.active]
-            info["privileged_pose_error"] = self._pose_frame.error(self.data, self._goal_data)
-            self.privileged_seconds += time.perf_counter() - start
-        return info
-
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """New task: initial and goal configurations, seeded, or from ``options``
         (``q_init``, ``q_goal``, rad; ValueError when infeasible, after which ``step``
@@ -488,34 +361,6 @@ class PKMEnv(gym.Env):
         if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             raise ValueError(f"action must be finite, got {values}")
         return values
-
-    # ----- rendering -------------------------------------------------------------------
-    def render(self) -> np.ndarray | None:
-        """RGB frame from the task camera (or ``render_camera="scene"``) with the blue
-        goal ghost and, with ``render_overlay``, current (circles) and goal (crosses)
-        features; the task camera's frame without them: ``camera_frame``."""
-        if self.render_mode is None:
-            gym.logger.warn("render() called with render_mode=None")
-            return None
-        overlay = self.render_overlay and self.render_camera == "task"
-        return self.frames.video_frame(
-            self.data,
-            self._goal_data,
-            scene=self.render_camera == "scene",
-            features_px=self.features_px.reshape(-1, 2) if overlay else None,
-            goal_px=self.goal_px.reshape(-1, 2) if overlay else None,
-        )
-
-    def camera_frame(self, at_goal: bool = False) -> np.ndarray:
-        """RGB uint8 frame (H, W, 3) of what the task camera sees now (``at_goal``: with
-        the arm at the task's goal): no goal ghost, no overlay, flat colours without
-        shadows. It is the frame the image features are detected in and what
-        ``image_obs=True`` observes, so a goal frame serves as ``pkm-gym servo --goal``.
-        Any ``render_mode``."""
-        return self._feature_frame(self._goal_data if at_goal else self.data)
-
-    def close(self) -> None:
-        self.frames.close()
 
 
 def _load_model(robot_name: str, pose_observable: bool) -> mujoco.MjModel:
