@@ -23,23 +23,9 @@ others), ``info["final_info"]`` the batched info of the step that finished them 
 the finished arms), and the rest of ``info`` is the new episodes' reset info for those
 arms. Disabled: reset the finished arms with ``options={"reset_mask": mask}``.
 
-Seeds: ``reset(seed=s)`` (one integer) seeds one generator for the batch; a reset of
-every arm gives arm i the i-th task of ``pkm_gym.tasks.sample_task_batch`` from it (the
-same seed gives the same batch), not the single env's task of any seed. Autoresets and
-resets of some arms take tasks from a bank drawn in bulk from that generator
-(``pkm_gym.task_bank``): the bank's k-th task starts the k-th episode, counted in steps
-and within a step in arm order; a reset of every arm or a new seed empties it.
-``reset(seed=[s_0, ..., s_{N-1}])`` gives arm i a generator of its own, seeded as
-``PKMEnv.reset(seed=s_i)`` seeds the single env's, from which its tasks (this reset's
-and its autoresets') and its pixel noise are drawn in the single env's order: arm i
-runs the single env's episodes of seed s_i, as in a SyncVectorEnv reset with the same
-list. A ``None`` keeps arm i's
-generator (one spawned from the batch generator if it has none yet); ``seed=None``
-keeps every generator; a later integer seed returns to the batch generator. Given
-tasks: ``options={"q_init": q, "q_goal": q}`` (both; rad, the controlled or all
-joints), each (N, n) with a row per arm or (n,) for every arm. ``options={"reset_mask":
-mask}`` (a numpy bool array (N,)) resets only the masked arms; the others keep their
-observations and generators, and the masks of the returned ``info`` are ``mask``.
+Seeds, given tasks and resets of some arms: ``pkm_gym.envs.vector_resets``. The parts:
+its arguments (``vector_arguments``), resets, measurement (``vector_measure``) and the
+single env's attributes (``vector_attributes``).
 
 Deliberate differences from Sync (each tested in ``tests/test_vector_parity.py``):
 
@@ -67,14 +53,12 @@ observations, rewards and info to rounding (about 1e-13 px), from the same draws
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from typing import Annotated, Any, Literal
 
 import mujoco
 import numpy as np
 from gymnasium.error import ResetNeeded
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from pydantic import Field
@@ -95,50 +79,28 @@ from pkm_gym.envs.options import (
 from pkm_gym.envs.pose_error import chain_pose, pose_error_between
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
+from pkm_gym.envs.vector_arguments import (
+    as_autoreset_mode,
+    check_batched,
+    check_compiled,
+    positive_int,
+)
+from pkm_gym.envs.vector_attributes import PER_ARM, SETTABLE, SHARED, SyncAttributes
+from pkm_gym.envs.vector_measure import FAILURES, VectorMeasurement
+from pkm_gym.envs.vector_resets import VectorResets
 from pkm_gym.line_of_sight import SightLines
 from pkm_gym.measurement import commanded_angles
 from pkm_gym.registry import MAX_EPISODE_STEPS, get_view
 from pkm_gym.robots import get_robot
 from pkm_gym.sensor import Sensor, tracked_points
 from pkm_gym.task_bank import TaskBank
-from pkm_gym.tasks import given_configuration, joint_rows, sample_task_batch, task_spec
+from pkm_gym.tasks import task_spec
 
-#: Failure reasons by code: none, behind the camera, left the image.
-FAILURES = np.array([None, "behind_camera", "left_image"], dtype=object)
-#: Options the batch cannot honour, each with the value it needs.
-UNBATCHED = {
-    "features": "model",
-    "control": "kinematic",
-    "render_mode": None,
-    "image_obs": False,
-    "camera_jitter_m": 0.0,
-    "camera_jitter_rad": 0.0,
-    "random_camera": False,
-    "pose_observable": False,
-    "camera_error_m": 0.0,
-    "camera_error_deg": 0.0,
-    "focal_error_pct": 0.0,
-}
-#: Single-env attributes held one row per arm: ``get_attr`` gives arm i a copy of row
-#: i (``q_goal`` rad, all joints; ``goal_px`` and ``features_px`` (2k,) px, the latest).
-PER_ARM = ("q_goal", "goal_px", "features_px")
-#: Single-env attributes the arms share: ``get_attr`` gives each arm the same object,
-#: ``call`` runs a method once on the batch's arguments (``compute_reward`` is batched).
-SHARED = (
-    "n_joints",
-    "n_points",
-    "max_step",
-    "success_px",
-    "image_size",
-    "options",
-    "task",
-    "compute_reward",
-)
-#: Options ``set_attr`` may change between steps (rad per step for ``max_step``).
-SETTABLE = ("max_step",)
+#: The vector env and the names that code imports from here (``sb3_vector``, the tests).
+__all__ = ["FAILURES", "PER_ARM", "SETTABLE", "SHARED", "PKMVectorEnv"]
 
 
-class PKMVectorEnv(VectorEnv):
+class PKMVectorEnv(VectorResets, VectorMeasurement, SyncAttributes, VectorEnv):
     """``num_envs`` arms of one task (the single env's options; see the module doc)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -185,27 +147,24 @@ class PKMVectorEnv(VectorEnv):
         """The vector env's own arguments, then every option of ``EnvOptions``, keyword
         only, written out as ``PKMEnv`` writes them (tests/test_env_signature.py holds
         them equal); ``**deprecated`` as there."""
-        num_envs = _count("num_envs", num_envs, "")
-        if compiled is not None and not isinstance(compiled, bool):
-            raise ValueError(f"compiled={compiled!r} is not valid: must be None, True or False")
-        if compiled and not compiled_step.available():
-            raise ValueError('compiled=True needs numba: pip install "pkm-gym[fast]"')
-        mode = _autoreset_mode(autoreset_mode)
+        num_envs = positive_int("num_envs", num_envs, "")
+        check_compiled(compiled)
+        mode = as_autoreset_mode(autoreset_mode)
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         given = given_options(locals(), PKMVectorEnv.__init__.__kwdefaults__, deprecated)
         self.options = opts = EnvOptions.from_kwargs(**given)
-        for name, needed in UNBATCHED.items():
-            if getattr(opts, name) != needed:
-                raise ValueError(
-                    f"{name}={getattr(opts, name)!r} is not batched by the vector env; use "
-                    'gym.make_vec(..., vectorization_mode="sync") or "async"'
-                )
+        check_batched(opts)
         self.num_envs = num_envs
-        self.max_episode_steps = _count(
+        self.max_episode_steps = positive_int(
             "max_episode_steps",
             MAX_EPISODE_STEPS if max_episode_steps is None else max_episode_steps,
             f" (None: the registered {MAX_EPISODE_STEPS})",
         )
+        self._set_up_model(opts, compiled)
+        self._set_up_arms(opts)
+
+    def _set_up_model(self, opts: EnvOptions, compiled: bool | None) -> None:
+        """The task, the MuJoCo model, the sensor, the task bank and the step's kernels."""
         robot, view = get_robot(opts.robot), get_view(opts.camera)
         self.n_joints, n_points = opts.n_joints, opts.points
         self.task = task_spec(robot, view, opts.n_joints, n_points, opts.landmarks, opts.margin_px)
@@ -229,7 +188,7 @@ class PKMVectorEnv(VectorEnv):
             else None
         )
         self._bank = TaskBank(
-            self.task, self.sensor, self._sight, self._data, num_envs, opts.start_within_rad
+            self.task, self.sensor, self._sight, self._data, self.num_envs, opts.start_within_rad
         )
         self._nominal_camera = CameraPose.from_model(self.model, self.sensor.cam_id)
         self._goal_q: np.ndarray | None = None  # the goals _goal_pose holds poses of
@@ -240,6 +199,10 @@ class PKMVectorEnv(VectorEnv):
             if use_kernels
             else None
         )
+
+    def _set_up_arms(self, opts: EnvOptions) -> None:
+        """The spaces and the arms' state before the first reset."""
+        num_envs, n_points = self.num_envs, opts.points
         self._active = list(self.task.active)
         q_low, q_high = np.array(self.task.q_low), np.array(self.task.q_high)
         self._q_gain, self._q_offset = joint_normaliser(q_low[self._active], q_high[self._active])
@@ -268,16 +231,6 @@ class PKMVectorEnv(VectorEnv):
     def compiled(self) -> bool:
         """True when the step runs in compiled loops (``pkm_gym.compiled_step``)."""
         return self._kernels is not None
-
-    @property
-    def _failure(self) -> np.ndarray:
-        """Each arm's latest failure (object array: None or the reason of ``FAILURES``)."""
-        return FAILURES[self._codes]
-
-    @_failure.setter
-    def _failure(self, failure: np.ndarray) -> None:
-        names = list(FAILURES)
-        self._codes = np.array([names.index(reason) for reason in failure], dtype=np.int8)
 
     @property
     def n_points(self) -> int:
@@ -323,117 +276,6 @@ class PKMVectorEnv(VectorEnv):
         self._desired[arms] = self.reward_fn.normalise(goal_px).astype(np.float32)
         self.steps[arms] = 0
 
-    def _sample(self, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
-        within = self.options.start_within_rad
-        return sample_task_batch(
-            self.task, self.sensor, self._sight, self._data, rng, count, within
-        )
-
-    def _given(self, name: str, options: dict[str, Any], arms: np.ndarray) -> np.ndarray:
-        if name not in options:
-            raise ValueError("give both q_init and q_goal (rad), or neither")
-        rows = joint_rows(options[name], name)
-        if rows.ndim == 1:  # one configuration for every arm, as Sync passes it to each
-            rows = np.broadcast_to(rows, (self.num_envs, len(rows)))
-        if rows.ndim != 2 or len(rows) != self.num_envs:
-            raise ValueError(
-                f"{name} must be one configuration (n,) or one row per arm ({self.num_envs}, n)"
-            )
-        return np.array(
-            [
-                given_configuration(self.task, self.sensor, self._scratch, f"{name}[{i}]", rows[i])
-                for i in arms
-            ]
-        )
-
-    def _seed(self, seed: int | Sequence[int | None] | None, mask: np.ndarray) -> None:
-        """Seed the batch generator (one integer) or the masked arms' own generators (a
-        list, one entry per arm; see the module doc). Checks everything before it
-        changes anything."""
-        if seed is None:
-            return
-        one = isinstance(seed, int | np.integer) and not isinstance(seed, bool)
-        if not one and (isinstance(seed, bool) or not isinstance(seed, Sequence | np.ndarray)):
-            raise ValueError(
-                f"seed={seed!r} is not valid: one integer seeds the batch, a list of "
-                f"{self.num_envs} (integers or None) seeds each arm"
-            )
-        if not one and len(seed) != self.num_envs:
-            raise ValueError(
-                f"If seeds are passed as a list the length must match num_envs="
-                f"{self.num_envs} but got length={len(seed)}."
-            )
-        if one and seed < 0:  # the single env's (and Sync's) error; numpy's otherwise
-            seeding.np_random(int(seed))
-        if not mask.any():  # nothing resets, nothing is seeded (Sync resets no env)
-            return
-        if one:
-            self._rng, self._arm_rngs = np.random.default_rng(seed), None
-            self._bank.clear()  # same seed, same tasks: none drawn from the old generator
-            return
-        seeded = {  # as the single env seeds np_random (gymnasium.error.Error if bad)
-            int(arm): seeding.np_random(seed[arm])[0]
-            for arm in np.flatnonzero(mask)
-            if seed[arm] is not None
-        }
-        if self._arm_rngs is None:
-            self._arm_rngs = list(self._rng.spawn(self.num_envs))
-        for arm, rng in seeded.items():
-            self._arm_rngs[arm] = rng
-
-    # ----- measurement ---------------------------------------------------------------
-    def _measure(
-        self, q: np.ndarray, arms: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Pixel features (M, 2k) px, visibility (M, k) and a failure code per arm (int8,
-        an index of ``FAILURES``) of ``arms`` at ``q`` (M, joints; rad), as
-        ``PKMEnv._features`` gives them for model features."""
-        if self._kernels is None:
-            return self._measure_numpy(q, arms)
-        pixels, depths = self._kernels.project(q)
-        visible, codes = self._kernels.measure(pixels, depths, self._noise(depths, arms))
-        return pixels.reshape(len(q), -1), visible, codes
-
-    def _noise(self, depths: np.ndarray, arms: np.ndarray) -> np.ndarray | None:
-        """The compiled path's pixel noise (M, k, 2) px for ``arms`` with point depths
-        ``depths`` (M, k) m (None without noise), drawn as ``_measure_numpy`` draws it
-        (``Sensor.add_noise``): one draw for the batch from the batch generator, or a
-        row from each arm's own generator for the arms with no point behind the camera."""
-        sigma = self.sensor.pixel_noise
-        if sigma <= 0:
-            return None
-        shape = (*depths.shape, 2)
-        if self._arm_rngs is None:
-            return self._rng.normal(0.0, sigma, shape)
-        noise = np.zeros(shape)
-        for row in np.flatnonzero(~np.any(depths <= 0, axis=1)):
-            noise[row] = self._arm_rngs[arms[row]].normal(0.0, sigma, shape[1:])
-        return noise
-
-    def _measure_numpy(
-        self, q: np.ndarray, arms: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``_measure`` in numpy: the reference of the compiled path."""
-        pixels, depths = self.sensor.project_q(q)
-        behind = np.any(depths <= 0, axis=1)
-        pixels = np.where(behind[:, None, None], np.nan_to_num(pixels), pixels)
-        if self._arm_rngs is not None and self.sensor.pixel_noise > 0:
-            for row in np.flatnonzero(~behind):  # each arm's noise from its own generator
-                pixels[row] = self.sensor.add_noise(pixels[row], self._arm_rngs[arms[row]])
-        else:
-            noisy = self.sensor.add_noise(pixels, self._rng)
-            pixels = np.where(behind[:, None, None], pixels, noisy)
-        inside = np.all((pixels >= 0.0) & (pixels <= self.sensor.image_corner), axis=2)
-        visible = np.where(behind[:, None], depths > 0, inside)
-        codes = np.where(behind, 1, np.where(visible.all(axis=1), 0, 2)).astype(np.int8)
-        return pixels.reshape(len(q), -1), visible, codes
-
-    def _remeasure(self, arms: np.ndarray) -> None:
-        """Measure ``arms`` (their new episodes' first images); the other arms keep their
-        latest measurement."""
-        features, visible, codes = self._measure(self.q[arms], arms)
-        self.features_px[arms], self._visible[arms], self._codes[arms] = features, visible, codes
-
     def _observe(self) -> tuple[dict[str, np.ndarray], dict[str, Any], np.ndarray]:
         """Observations, info (no masks) and rewards (N,) float32 of the latest
         measurement of every arm."""
@@ -472,35 +314,6 @@ class PKMVectorEnv(VectorEnv):
             info["privileged_pose_error"] = pose_error_between(*now, *self._goal_pose())
         return obs, info, rewards
 
-    def _chain_frames(self, q: np.ndarray) -> np.ndarray:
-        """``Sensor.chain_frames`` of ``q`` (M, joints; rad), compiled where the step is."""
-        if self._kernels is None:
-            return self.sensor.chain_frames(q)
-        return self._kernels.frames(q)
-
-    def _goal_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """``chain_pose`` of every arm at its goal, kept until a goal changes."""
-        if self._goal_q is None or not np.array_equal(self._goal_q, self.q_goal):
-            self._goal_q = self.q_goal.copy()
-            self._goal_poses = chain_pose(self.sensor, self._chain_frames(self._goal_q))
-        return self._goal_poses
-
-    def _privileged_reset(self, info: dict[str, Any], arms: np.ndarray) -> None:
-        """The single env's reset-only privileged entries for the new episodes of
-        ``arms`` (a mask), each with its mask, as Sync batches them (zeros and None for
-        the other arms): the goal's exact Jacobian (N, 2k, n) px/rad and the nominal
-        camera (the model's: the vector env takes no camera options)."""
-        if not self.options.privileged_info:
-            return
-        jacobians = np.zeros((self.num_envs, 2 * self.n_points, self.n_joints))
-        if arms.any():
-            goals = self.sensor.jacobian_frames(self._chain_frames(self.q_goal[arms]))
-            jacobians[arms] = goals[..., self._active]
-        cameras = np.full(self.num_envs, None, dtype=object)
-        cameras[arms] = self._nominal_camera
-        for key, value in (("goal_jacobian", jacobians), ("nominal_camera", cameras)):
-            info[f"privileged_{key}"], info[f"_privileged_{key}"] = value, arms.copy()
-
     # ----- Gymnasium API -------------------------------------------------------------
     def reset(
         self,
@@ -524,20 +337,6 @@ class PKMVectorEnv(VectorEnv):
         info["joint_limit"] = np.zeros(self.num_envs, dtype=bool)
         self._privileged_reset(info, mask)
         return obs, _with_masks(info, mask)
-
-    def _reset_mask(self, mask: Any) -> np.ndarray:
-        """The arms to reset (all without a mask), checked as Sync checks a mask."""
-        if mask is None:
-            return np.ones(self.num_envs, dtype=bool)
-        if not isinstance(mask, np.ndarray):
-            raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
-        if mask.shape != (self.num_envs,):
-            raise ValueError(
-                f"`options['reset_mask']` must have shape `({self.num_envs},)`, got {mask.shape}"
-            )
-        if mask.dtype != np.bool_:
-            raise TypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
-        return mask.copy()
 
     def step(self, actions: np.ndarray):
         if not self._started:
@@ -615,67 +414,6 @@ class PKMVectorEnv(VectorEnv):
     ) -> np.ndarray:
         """The single env's ``compute_reward`` on any batch (HER)."""
         return self.reward_fn(achieved_goal, desired_goal)
-
-    # ----- the single env's attributes, as Sync reaches them -------------------------
-    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
-        """One result per arm: attribute ``name`` of ``PER_ARM`` or ``SHARED``, a shared
-        method called once with the arguments (AttributeError for other names)."""
-        if name in PER_ARM:
-            rows = getattr(self, name)
-            return tuple(rows[arm].copy() for arm in range(self.num_envs))
-        if name not in SHARED:
-            raise AttributeError(
-                f"the vector env gives the arms' {', '.join(PER_ARM + SHARED)}; not {name!r}"
-            )
-        value = getattr(self, name)
-        if callable(value):
-            value = value(*args, **kwargs)
-        return (value,) * self.num_envs
-
-    def get_attr(self, name: str) -> tuple[Any, ...]:
-        """Attribute ``name`` of each arm (see ``call``)."""
-        return self.call(name)
-
-    def set_attr(self, name: str, values: list[Any] | tuple[Any, ...] | Any) -> None:
-        """Set option ``name`` of ``SETTABLE`` for every arm: one value, or a list or
-        tuple of ``num_envs`` equal values (the arms share their options), validated as
-        ``gym.make`` validates it."""
-        if not isinstance(values, list | tuple):
-            values = [values] * self.num_envs
-        if len(values) != self.num_envs:
-            raise ValueError(
-                "Values must be a list or tuple with length equal to the number of "
-                f"environments. Got `{len(values)}` values for {self.num_envs} environments."
-            )
-        if name not in SETTABLE:
-            raise AttributeError(f"set_attr sets {', '.join(SETTABLE)} only, not {name!r}")
-        if any(value != values[0] for value in values):
-            raise ValueError(f"the arms share {name}: give one value for all of them")
-        current = {
-            field.name: getattr(self.options, field.name)
-            for field in dataclasses.fields(self.options)
-        }
-        self.options = EnvOptions.from_kwargs(**{**current, name: values[0]})
-
-
-def _count(name: str, value: Any, note: str) -> int:
-    """``value`` as an int when it is an integer >= 1 (a numpy integer too); ValueError
-    naming ``name`` otherwise (a bool, a float such as 2.0, 0, a negative)."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name}={value!r} is not valid: must be an integer >= 1{note}")
-    return int(value)
-
-
-def _autoreset_mode(value: Any) -> AutoresetMode:
-    """``value`` as an AutoresetMode (a mode or its name); ValueError naming the option
-    and the modes otherwise."""
-    try:
-        return AutoresetMode(value)
-    except ValueError:
-        modes = [mode.value for mode in AutoresetMode]
-        raise ValueError(
-            f"autoreset_mode={value!r} is not valid: must be an AutoresetMode or one of {modes}"
-        ) from None
 
 
 def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
