@@ -59,6 +59,7 @@ class Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
 
     def error(self, message: str) -> NoReturn:
+        """argparse's error: ``message`` on one line (``usage_error``)."""
         self.usage_error(one_line(message))
 
     def usage_error(self, message: str) -> NoReturn:

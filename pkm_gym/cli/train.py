@@ -25,6 +25,7 @@ from pkm_gym.cli.train_shared import TRAIN_LOCK, checkpoint_every, command_line,
 if TYPE_CHECKING:
     from pkm_gym.benchmarks.harness.suites import Suite
 
+#: ``--algo``'s choices: SB3, its JAX twin sbx, imitation of pkm, the learned Jacobian.
 ALGORITHMS = ("sac", "ppo", "sbx-sac", "sbx-tqc", "sbx-crossq", "dagger", "bc", "jacobian")
 
 
