@@ -60,17 +60,17 @@ class _TimedTrain:
 
 def _model(case: str, arms: int, utd: float, seed: int) -> Any:
     """The model of ``case`` on ``arms`` arms at ``utd`` gradient steps per env step."""
-    from pkm_gym.controllers.learning import sbx_training, training
+    from pkm_gym.controllers.learning import hyperparameters, sb3_session, sbx_training
 
     if case == "sb3-sac":
-        hp = training.hyperparameters("sac")
+        hp = hyperparameters.hyperparameters("sac")
     else:
         hp = sbx_training.sbx_hyperparameters(case)
     hp = {**hp, "buffer_size": BUFFER, "train_freq": 1, "gradient_steps": round(utd * arms)}
     hp = sbx_training.effective_hyperparameters(hp, ENV_ID, ENV_KWARGS, arms)
-    venv = training._build_env(ENV_ID, ENV_KWARGS, hp, arms)
+    venv = sb3_session.build_env(ENV_ID, ENV_KWARGS, hp, arms)
     if case == "sb3-sac":
-        return training._build_model("sac", hp, venv, seed)
+        return sb3_session.build_model("sac", hp, venv, seed)
     return sbx_training.build_sbx_model(case, hp, venv, seed)
 
 

@@ -44,6 +44,7 @@ from pkm_gym.registry import MAX_EPISODE_STEPS
 from ..base import Controller
 from ..models.policy_files import save_policy
 from ..registry import make
+from . import run_info
 from .learning_curves import curve_csv
 from .state.boundary_session import BoundarySession
 from .state.checkpoints import (
@@ -54,7 +55,6 @@ from .state.checkpoints import (
     write_checkpoint,
 )
 from .state.imitation_state import Progress, run_state, set_run_state
-from .training import _machine, _versions
 
 CURVE_COLUMNS = (
     "env_steps",
@@ -331,7 +331,7 @@ def _session(
             "steps_done": progress.env_steps,
             "sessions": session.sessions(**_figures(progress)),
             "state": state,
-            "versions": _versions(),
+            "versions": run_info.versions(),
         }
         write_checkpoint(out_dir, record, arrays, progress.iterations_done)
         session.saved(progress.iterations_done)
@@ -350,7 +350,7 @@ def _session(
                     progress, config, seed, collecting, experts, model, rng, generator, scoring
                 )
             stopped_by = None if ended else session.stopped_by
-        machine = _machine()
+        machine = run_info.machine()
     finally:
         torch.set_num_threads(threads)
     return _write_outputs(
@@ -433,7 +433,7 @@ def _write_outputs(
         "final_eval": dict(zip(CURVE_COLUMNS, rows[-1], strict=True)) if rows else None,
         "eval_seed": EVAL_SEED,
         "command": command,
-        "versions": _versions(),
+        "versions": run_info.versions(),
         "machine": machine,
     }
     write_bytes_atomic(out_dir / "training.json", (json.dumps(record, indent=2) + "\n").encode())

@@ -18,7 +18,7 @@ import json
 import time
 from dataclasses import asdict, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -30,6 +30,7 @@ from pkm_gym.registry import MAX_EPISODE_STEPS
 
 from ..models.policy_files import save_policy
 from ..models.training_env import EVALUATION_SEEDS_FROM, MAKE_ARGUMENTS
+from . import run_info
 from .datasets import SOURCE_KEY, dataset_folder, holds_dataset
 from .imitation import (
     EVAL_SEED,
@@ -42,7 +43,9 @@ from .imitation import (
     student_model,
 )
 from .learning_curves import curve_csv
-from .training import _machine, _versions
+
+if TYPE_CHECKING:
+    from stable_baselines3 import PPO
 
 CURVE_COLUMNS = (
     "minibatches",
@@ -136,27 +139,13 @@ def clone_dataset(
         observations, labels, seeds, env_steps = labelled_pairs(
             dataset, single.unwrapped.reward_fn.scale
         )
-        held_out = sorted(s for s in seeds if s >= EVALUATION_SEEDS_FROM)
-        if held_out:
-            raise ValueError(
-                f"--dataset {name} holds tasks of the evaluation stream (seeds from "
-                f"{EVALUATION_SEEDS_FROM:,}, e.g. {held_out[0]}): a student trained on them "
-                "would be scored on its own training tasks"
-            )
+        _refuse_evaluation_tasks(name, seeds)
         scoring = _vector(env_id, env_kwargs, EVAL_TASKS, MAX_EPISODE_STEPS)
         model = student_model(single, config, seed)
-        rows: list[tuple] = []
         start = time.perf_counter()
-        for round_ in range(rounds):
-            steps = min(config.gradient_steps, total - round_ * config.gradient_steps)
-            loss = fit(
-                model.policy, observations, labels, replace(config, gradient_steps=steps), generator
-            )
-            drawn = min(total, (round_ + 1) * config.gradient_steps)
-            rows.append((drawn, len(labels), *score_row(model.policy, scoring)))
-            print(f"refit {round_}: {rows[-1]}, loss {loss:.3g}", flush=True)
+        rows = _refits(model, observations, labels, config, total, scoring, generator)
         wall_s = time.perf_counter() - start
-        machine = _machine()
+        machine = run_info.machine()
     finally:
         torch.set_num_threads(threads)
     save_policy(model, None, out_dir)
@@ -186,8 +175,44 @@ def clone_dataset(
         "final_eval": dict(zip(CURVE_COLUMNS, rows[-1], strict=True)),
         "eval_seed": EVAL_SEED,
         "command": command,
-        "versions": _versions(),
+        "versions": run_info.versions(),
         "machine": machine,
     }
     write_bytes_atomic(out_dir / "training.json", (json.dumps(record, indent=2) + "\n").encode())
     return record
+
+
+def _refuse_evaluation_tasks(name: str, seeds: list[int]) -> None:
+    """ValueError where dataset ``name``'s episode ``seeds`` reach into the evaluation
+    stream (``EVALUATION_SEEDS_FROM`` up)."""
+    held_out = sorted(s for s in seeds if s >= EVALUATION_SEEDS_FROM)
+    if held_out:
+        raise ValueError(
+            f"--dataset {name} holds tasks of the evaluation stream (seeds from "
+            f"{EVALUATION_SEEDS_FROM:,}, e.g. {held_out[0]}): a student trained on them "
+            "would be scored on its own training tasks"
+        )
+
+
+def _refits(
+    model: PPO,
+    observations: dict[str, np.ndarray],
+    labels: np.ndarray,
+    config: DaggerConfig,
+    total: int,
+    scoring: gym.vector.VectorEnv,
+    generator: torch.Generator,
+) -> list[tuple]:
+    """The fit (module doc): ``config.iterations`` refits of ``model``'s policy of up to
+    ``config.gradient_steps`` minibatches each, ``total`` in all, each scored on the
+    ``scoring`` tasks; returns the learning-curve rows, one per refit."""
+    rows: list[tuple] = []
+    for round_ in range(config.iterations):
+        steps = min(config.gradient_steps, total - round_ * config.gradient_steps)
+        loss = fit(
+            model.policy, observations, labels, replace(config, gradient_steps=steps), generator
+        )
+        drawn = min(total, (round_ + 1) * config.gradient_steps)
+        rows.append((drawn, len(labels), *score_row(model.policy, scoring)))
+        print(f"refit {round_}: {rows[-1]}, loss {loss:.3g}", flush=True)
+    return rows

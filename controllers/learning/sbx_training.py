@@ -29,7 +29,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from ..models.policy_files import save_policy
-from .training import REPLAY_BUFFERS, SBX_ALGORITHMS, hyperparameters
+from .hyperparameters import REPLAY_BUFFERS, SBX_ALGORITHMS, hyperparameters
 
 if TYPE_CHECKING:
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
