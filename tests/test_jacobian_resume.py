@@ -23,7 +23,7 @@ from resume_guards import no_unpickling, sigint_at_call  # noqa: E402
 
 from pkm_gym import cli  # noqa: E402
 from pkm_gym.controllers.jacobian_net import WEIGHTS_FILE  # noqa: E402
-from pkm_gym.controllers.learning import jacobian_training  # noqa: E402
+from pkm_gym.controllers.learning import jacobian_fit, jacobian_training  # noqa: E402
 from pkm_gym.controllers.learning.jacobian_training import (  # noqa: E402
     JacobianConfig,
     collect_moves,
@@ -62,7 +62,7 @@ def runs(tmp_path_factory) -> dict[str, Path]:
     _run(folder / "unbroken")
     with pytest.MonkeyPatch.context() as stop:
         # SIGINT at the end of epoch 1, in its check of the learned Jacobian
-        sigint_at_call(stop, jacobian_training, "relative_errors", call=1)
+        sigint_at_call(stop, jacobian_fit, "relative_errors", call=1)
         stopped = _run(folder / "broken")
     assert stopped["stopped_by_signal"] == "SIGINT" and stopped["epochs_done"] == 1
     assert read_record(folder / "broken")["state"]["epochs_done"] == 1
@@ -147,7 +147,7 @@ def test_sigterm_stops_the_cli_at_an_epoch_and_resume_finishes(tmp_path, capsys,
     out = tmp_path / "run"
     argv = ["train", "--algo", "jacobian", "--env", ENV_ID, "--env-kwargs", json.dumps(KWARGS)]
     argv += ["--steps", "5000", "--num-envs", "64", "--out", str(out), "--quiet"]
-    errors, calls = jacobian_training.relative_errors, []
+    errors, calls = jacobian_fit.relative_errors, []
 
     def terminated(*args, **kwargs):  # SIGTERM in the second epoch
         calls.append(None)
@@ -156,7 +156,7 @@ def test_sigterm_stops_the_cli_at_an_epoch_and_resume_finishes(tmp_path, capsys,
         return errors(*args, **kwargs)
 
     with monkeypatch.context() as stop:
-        stop.setattr(jacobian_training, "relative_errors", terminated)
+        stop.setattr(jacobian_fit, "relative_errors", terminated)
         assert cli.main(argv) == 128 + signal.SIGTERM
     captured = capsys.readouterr()
     resume = f"resume with: pkm-gym train --resume {out}"

@@ -18,15 +18,15 @@ Seeds: every task the trainer draws comes from vector-env resets seeded by
 ``training_seeds(seed)``: 64-bit integers from ``numpy.random.SeedSequence`` under the
 key ``TRAINING_KEY``, recorded in ``training.json``, so they can be checked against the
 evaluation suites' seeds (disjoint task streams).
+
+The parts: ``jacobian_data`` (the moves and the check), ``jacobian_fit`` (the network
+and its fit), ``jacobian_outputs`` (the files); a session of a run is here.
 """
 
 from __future__ import annotations
 
-import io
-import json
-import platform
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -34,10 +34,18 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from pkm_gym.atomic_files import write_bytes_atomic, write_text_atomic
-
-from ..jacobian_net import TRAINING_FILE, JacobianNet
-from .learning_curves import curve_csv
+from ..jacobian_net import JacobianNet
+from .jacobian_data import (
+    TRAINING_KEY,
+    Moves,
+    check_configurations,
+    collect_moves,
+    exact_jacobians,
+    relative_errors,
+    training_seeds,
+)
+from .jacobian_fit import Fitting, JacobianConfig, fit_epoch, fit_tensors, to_numpy
+from .jacobian_outputs import CURVE_COLUMNS, versions, write_outputs
 from .state.boundary_session import BoundarySession
 from .state.checkpoints import (
     Checkpoint,
@@ -46,218 +54,20 @@ from .state.checkpoints import (
     settings_from_json,
     write_checkpoint,
 )
-from .state.jacobian_state import data_digest, run_state, set_run_state
+from .state.jacobian_state import data_digest
 
-#: SeedSequence keys of the trainer's task streams: data, and the exact-Jacobian check.
-TRAINING_KEY, CHECK_KEY = 0x4A4E4554, 0x4A434B  # "JNET", "JCK"
-CURVE_COLUMNS = ("epoch", "seconds", "train_rms_px", "check_rel_median", "check_rel_p90")
-
-
-@dataclass(frozen=True)
-class JacobianConfig:
-    """Data and fitting budget. ``moves``: logged moves in all; ``arms``: vector-env arms
-    moving together; ``hidden``: layer widths; Adam at ``learning_rate``, cosine-decayed
-    to zero over ``epochs`` passes of minibatches of ``batch_size`` moves."""
-
-    moves: int = 2_000_000
-    arms: int = 1024
-    hidden: tuple[int, ...] = (256, 256, 256)
-    epochs: int = 15
-    # Small minibatches: the fit is limited by gradient steps, not data (6 joints, 500k
-    # moves, 10 epochs: batch 4096 stalled at 18 % median error against the exact
-    # Jacobian, batch 512 reached 5.5 %; docs/learned.md).
-    batch_size: int = 512
-    learning_rate: float = 1e-3
-    check_configurations: int = 2000
-
-
-def training_seeds(seed: int, count: int) -> list[int]:
-    """The vector-env reset seeds of training run ``seed``: 64-bit integers from its own
-    SeedSequence stream (``TRAINING_KEY``), never a small evaluation seed in practice
-    (the chance that one is below 2**32 is 2**-32 each)."""
-    state = np.random.SeedSequence([TRAINING_KEY, seed]).generate_state(count, np.uint64)
-    return [int(value) for value in state]
-
-
-@dataclass(frozen=True)
-class Moves:
-    """Logged moves: joint angles before and after (M, n) rad, features before and after
-    (M, 2k) px, and which feature coordinates were seen at both ends (M, 2k)."""
-
-    q0: np.ndarray
-    q1: np.ndarray
-    s0: np.ndarray
-    s1: np.ndarray
-    seen: np.ndarray
-
-
-def collect_moves(
-    vector: gym.vector.VectorEnv, count: int, seeds: list[int], rng: np.random.Generator
-) -> Moves:
-    """``count`` random moves of the arms of ``vector`` (a ``PKMVectorEnv``, next-step
-    autoreset): episodes restart from a reset seeded by the next of ``seeds`` whenever
-    that many steps pass, and every transition into an autoreset is dropped."""
-    env = vector.unwrapped
-    n, num = env.n_joints, env.num_envs
-    q0s, q1s, s0s, s1s, seens = [], [], [], [], []
-    kept, seed_index = 0, 0
-    steps_per_reset = env.max_episode_steps
-    while kept < count:
-        if seed_index >= len(seeds):
-            raise ValueError("not enough seeds for the moves asked for")
-        obs, info = vector.reset(seed=seeds[seed_index])
-        seed_index += 1
-        q, s = env.q[:, :n].copy(), info["features_px"].reshape(num, -1).copy()
-        visible = _seen(info)
-        resetting = np.zeros(num, dtype=bool)
-        for _ in range(steps_per_reset):
-            actions = rng.uniform(-1.0, 1.0, (num, n))
-            obs, _, terminated, truncated, info = vector.step(actions)
-            q_next = env.q[:, :n].copy()
-            s_next = info["features_px"].reshape(num, -1).copy()
-            visible_next = _seen(info)
-            good = ~resetting
-            q0s.append(q[good])
-            q1s.append(q_next[good])
-            s0s.append(s[good])
-            s1s.append(s_next[good])
-            seens.append((visible & visible_next)[good])
-            kept += int(good.sum())
-            q, s, visible = q_next, s_next, visible_next
-            resetting = terminated | truncated
-            if kept >= count:
-                break
-    return Moves(*(np.concatenate(part)[:count] for part in (q0s, q1s, s0s, s1s, seens)))
-
-
-def _seen(info: dict[str, Any]) -> np.ndarray:
-    """Per feature coordinate (M, 2k): the env saw the point (in front of the camera and
-    inside the image: not ``info["hidden"]``)."""
-    return np.repeat(~np.asarray(info["hidden"], dtype=bool), 2, axis=1)
-
-
-def check_configurations(vector: gym.vector.VectorEnv, count: int, seed: int) -> np.ndarray:
-    """``count`` task configurations (starts and goals, rad, all joints) from the check
-    stream (``CHECK_KEY``), disjoint from the training stream."""
-    env = vector.unwrapped
-    q = []
-    state = np.random.SeedSequence([CHECK_KEY, seed]).generate_state(count, np.uint64)
-    for value in state:
-        vector.reset(seed=int(value))
-        q.extend([env.q_start.copy(), env.q_goal.copy()])
-        if sum(len(batch) for batch in q) >= count:
-            break
-    return np.concatenate(q)[:count]
-
-
-def exact_jacobians(vector: gym.vector.VectorEnv, q: np.ndarray) -> np.ndarray:
-    """The simulator's exact Jacobians (M, 2k, n) px/rad at ``q`` (M, 6) rad: analysis."""
-    env = vector.unwrapped
-    n = env.n_joints
-    return np.stack([env.sensor.jacobian(row, env._data)[:, :n] for row in q])
-
-
-def relative_errors(estimate: np.ndarray, exact: np.ndarray) -> np.ndarray:
-    """|J_hat - J|_F / |J|_F per configuration."""
-    difference = np.linalg.norm(estimate - exact, axis=(1, 2))
-    return difference / np.linalg.norm(exact, axis=(1, 2))
-
-
-class _Network(torch.nn.Module):
-    def __init__(self, n_inputs: int, n_outputs: int, hidden: tuple[int, ...]) -> None:
-        super().__init__()
-        sizes = [n_inputs, *hidden]
-        layers: list[torch.nn.Module] = []
-        for a, b in zip(sizes[:-1], sizes[1:], strict=True):
-            layers += [torch.nn.Linear(a, b), torch.nn.Tanh()]
-        layers.append(torch.nn.Linear(sizes[-1], n_outputs))
-        self.layers = torch.nn.Sequential(*layers)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.layers(x)
-
-
-def _to_numpy(network: _Network, template: JacobianNet) -> JacobianNet:
-    linears = [m for m in network.layers if isinstance(m, torch.nn.Linear)]
-    return JacobianNet(
-        tuple(m.weight.detach().double().numpy().T.copy() for m in linears),
-        tuple(m.bias.detach().double().numpy().copy() for m in linears),
-        template.q_low,
-        template.q_high,
-        template.n_points,
-        template.scale_px_per_rad,
-    )
-
-
-class Fitting:
-    """A fit (module doc) under way: the network, Adam at ``config.learning_rate``, its
-    cosine schedule to zero over every minibatch of ``config.epochs`` epochs, the
-    generator of each epoch's minibatch order, and the learning-curve rows so far."""
-
-    def __init__(
-        self, template: JacobianNet, config: JacobianConfig, moves: int, generator: torch.Generator
-    ) -> None:
-        n, k = template.n_joints, template.n_points
-        self.network = _Network(3 * n, 2 * k * n, config.hidden)
-        self.optimiser = torch.optim.Adam(self.network.parameters(), lr=config.learning_rate)
-        self.batches = max(1, moves // config.batch_size)
-        self.schedule = torch.optim.lr_scheduler.CosineAnnealingLR(
-            self.optimiser, config.epochs * self.batches
-        )
-        self.generator = generator
-        self.rows: list[tuple] = []
-        #: Seconds of fitting in the sessions before this one.
-        self.seconds_before = 0.0
-
-
-def fit_tensors(moves: Moves, template: JacobianNet) -> list[torch.Tensor]:
-    """The fit's inputs as float32 tensors: the network's input at each move's midpoint,
-    the joint move dq (rad), the feature move ds (px) and the seen mask."""
-    midpoint = template.inputs((moves.q0 + moves.q1) / 2.0)
-    arrays = (midpoint, moves.q1 - moves.q0, moves.s1 - moves.s0, moves.seen)
-    return [torch.from_numpy(a.astype(np.float32)) for a in arrays]
-
-
-def fit_epoch(
-    fitting: Fitting,
-    tensors: list[torch.Tensor],
-    template: JacobianNet,
-    config: JacobianConfig,
-    check: tuple[np.ndarray, np.ndarray],
-    started: float,
-) -> tuple:
-    """One epoch of minibatches in a fresh random order; returns its learning-curve row
-    (also appended to ``fitting.rows``): epoch, seconds of fitting at its end (this
-    session's since ``started``, a ``time.perf_counter`` reading, and those before), the RMS
-    pixel residual of its moves, and the median and 90th percentile relative error
-    against the exact Jacobians ``check`` (q (M, n), J)."""
-    n, k = template.n_joints, template.n_points
-    network, optimiser = fitting.network, fitting.optimiser
-    scale = template.scale_px_per_rad
-    order = torch.randperm(len(tensors[0]), generator=fitting.generator)
-    total, weight = 0.0, 0.0
-    for index in range(fitting.batches):
-        chosen = order[index * config.batch_size : (index + 1) * config.batch_size]
-        x, dq, ds, seen = (t[chosen] for t in tensors)
-        jacobian = network(x).reshape(-1, 2 * k, n) * scale
-        residual = (torch.bmm(jacobian, dq[:, :, None])[:, :, 0] - ds) * seen
-        loss = (residual**2).sum() / seen.sum().clamp(min=1.0)
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
-        fitting.schedule.step()
-        total += float(loss.detach()) * float(seen.sum())
-        weight += float(seen.sum())
-    errors = relative_errors(_to_numpy(network, template)(check[0]), check[1])
-    row = (
-        len(fitting.rows) + 1,
-        round(fitting.seconds_before + time.perf_counter() - started, 2),
-        round(float(np.sqrt(total / max(weight, 1.0))), 5),
-        round(float(np.median(errors)), 5),
-        round(float(np.percentile(errors, 90)), 5),
-    )
-    fitting.rows.append(row)
-    return row
+__all__ = [
+    "CURVE_COLUMNS",
+    "TRAINER",
+    "TRAINING_KEY",
+    "JacobianConfig",
+    "collect_moves",
+    "exact_jacobians",
+    "relative_errors",
+    "resume_jacobian",
+    "teach_jacobian",
+    "training_seeds",
+]
 
 
 #: What a checkpoint of this trainer says it is (``checkpoint.json``'s ``trainer``).
@@ -268,7 +78,7 @@ def teach_jacobian(
     env_id: str,
     env_kwargs: dict[str, Any],
     out_dir: Path,
-    config: JacobianConfig = JacobianConfig(),
+    config: JacobianConfig = JacobianConfig(),  # noqa: B008  (frozen: one shared default is safe)
     seed: int = 0,
     command: str | None = None,
     progress: bool = True,
@@ -327,21 +137,14 @@ def _session(
     then its files."""
     config = settings_from_json(JacobianConfig, run["config"], "learned-Jacobian", ("hidden",))
     seed = int(run["seed"])
-    env_id, env_kwargs = run["env_id"], run["env_kwargs"]
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     torch.manual_seed(seed)
     generator = torch.Generator().manual_seed(seed)
     rng = np.random.default_rng(np.random.SeedSequence([TRAINING_KEY, seed, 1]))
     out_dir.mkdir(parents=True, exist_ok=True)
-    vector = gym.make_vec(
-        env_id,
-        num_envs=config.arms,
-        vectorization_mode="vector_entry_point",
-        **{**env_kwargs, "terminate_on_success": False},
-    )
+    vector = _vector(run["env_id"], run["env_kwargs"], config.arms)
     env = vector.unwrapped
-    n, k = env.n_joints, env.sensor.points.count
     resets = -(-config.moves // (config.arms * env.max_episode_steps))
     seeds = training_seeds(seed, resets)
     saved_at, earlier = None, []
@@ -351,49 +154,27 @@ def _session(
     try:
         with StopSignals() as signals:
             session = BoundarySession(checkpoint_every, max_wall_s, signals, saved_at, earlier)
-            moves = collect_moves(vector, config.moves, seeds, rng)
-            check_q = check_configurations(vector, config.check_configurations, seed)
-            check = (check_q[:, :n], exact_jacobians(vector, check_q))
+            moves, check = _collect(vector, config, seeds, seed, rng)
             collect_s = session.wall_s()
-            q_low, q_high = np.array(env.task.q_low)[:n], np.array(env.task.q_high)[:n]
-            scale = float(np.sqrt(np.mean(check[1] ** 2)))  # typical |J| entry, px/rad
-            template = JacobianNet((), (), q_low, q_high, k, round(scale, 3))
+            template = _template(env, check)
             parts = [moves.q0, moves.q1, moves.s0, moves.s1, moves.seen, *check]
             digest = data_digest(parts, template.scale_px_per_rad)
             fitting = Fitting(template, config, len(moves.q0), generator)
             if checkpoint is not None:
-                state, arrays = checkpoint.record["state"], checkpoint.arrays
-                fitting.rows = set_run_state(
-                    state,
-                    arrays,
-                    fitting.network,
-                    fitting.optimiser,
-                    fitting.schedule,
-                    generator,
-                    digest,
-                )
-                fitting.seconds_before = float(state["fit_s"])
+                fitting.restore(checkpoint.record["state"], checkpoint.arrays, digest)
             tensors = fit_tensors(moves, template)
             fit_start = time.perf_counter()
 
             def save() -> None:
                 fit_s = fitting.seconds_before + time.perf_counter() - fit_start
-                state, arrays = run_state(
-                    fitting.network,
-                    fitting.optimiser,
-                    fitting.schedule,
-                    generator,
-                    fitting.rows,
-                    fit_s,
-                    digest,
-                )
+                state, arrays = fitting.state(fit_s, digest)
                 record = {
                     "trainer": TRAINER,
                     "run": run,
                     "steps_done": int(len(moves.q0)),
                     "sessions": session.sessions(**_figures(fitting, collect_s)),
                     "state": state,
-                    "versions": _versions(),
+                    "versions": versions(),
                 }
                 write_checkpoint(out_dir, record, arrays, len(fitting.rows))
                 session.saved(len(fitting.rows))
@@ -411,85 +192,47 @@ def _session(
             stopped_by = None if ended else session.stopped_by
     finally:
         torch.set_num_threads(threads)
-    net = _to_numpy(fitting.network, template)
-    return _write_outputs(
+    net = to_numpy(fitting.network, template)
+    return write_outputs(
         run, config, out_dir, net, fitting.rows, seeds, session, collect_s, stopped_by, command
     )
 
 
-def _figures(fitting: Fitting, collect_s: float) -> dict[str, Any]:
-    return {"epochs_at_end": len(fitting.rows), "collect_s": round(collect_s, 2)}
+def _vector(env_id: str, env_kwargs: dict[str, Any], arms: int) -> gym.vector.VectorEnv:
+    """``arms`` arms of the native vector env of ``env_id``, not ending at success."""
+    return gym.make_vec(
+        env_id,
+        num_envs=arms,
+        vectorization_mode="vector_entry_point",
+        **{**env_kwargs, "terminate_on_success": False},
+    )
 
 
-def _versions() -> dict[str, str]:
-    return {
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "numpy": np.__version__,
-        "gymnasium": gym.__version__,
-    }
-
-
-def _write_outputs(
-    run: dict[str, Any],
+def _collect(
+    vector: gym.vector.VectorEnv,
     config: JacobianConfig,
-    out_dir: Path,
-    net: JacobianNet,
-    rows: list[tuple],
     seeds: list[int],
-    session: BoundarySession,
-    collect_s: float,
-    stopped_by: str | None,
-    command: str | None,
-) -> dict[str, Any]:
-    """The model, the learning curve and training.json, as far as the run got."""
-    env_id, env_kwargs = run["env_id"], run["env_kwargs"]
-    net.save(out_dir)
-    write_bytes_atomic(out_dir / "learning_curve.csv", curve_csv(CURVE_COLUMNS, rows))
-    write_bytes_atomic(out_dir / "learning_curve.png", _curve_png(rows, f"{env_id} {env_kwargs}"))
-    sessions = session.sessions(epochs_at_end=len(rows), collect_s=round(collect_s, 2))
-    record = {
-        "algo": "jacobian",
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "seed": run["seed"],
-        "config": asdict(config),
-        "task_seeds": seeds,
-        "env_steps": config.moves,
-        "epochs_done": len(rows),
-        "collect_s": round(sum(s["collect_s"] for s in sessions), 2),
-        "wall_s": round(sum(s["wall_s"] for s in sessions), 2),
-        "sessions": sessions,
-        "max_wall_s": session.max_wall_s,
-        "stopped_by_wall_clock": session.reached_wall_clock,
-        "stopped_by_signal": stopped_by,
-        "final_check": dict(zip(CURVE_COLUMNS, rows[-1], strict=True)) if rows else None,
-        "command": command,
-        "versions": _versions(),
-        "machine": {"machine": platform.machine(), "torch_threads": 1},
-    }
-    text = json.dumps(record, indent=2) + "\n"
-    write_text_atomic(out_dir / TRAINING_FILE, text)
-    return json.loads(text)
+    seed: int,
+    rng: np.random.Generator,
+) -> tuple[Moves, tuple[np.ndarray, np.ndarray]]:
+    """The run's moves, and its check: configurations (M, n) rad of the check stream and
+    their exact Jacobians (M, 2k, n) px/rad."""
+    n = vector.unwrapped.n_joints
+    moves = collect_moves(vector, config.moves, seeds, rng)
+    check_q = check_configurations(vector, config.check_configurations, seed)
+    return moves, (check_q[:, :n], exact_jacobians(vector, check_q))
 
 
-def _curve_png(rows: list[tuple], title: str) -> bytes:
-    import matplotlib
+def _template(env: Any, check: tuple[np.ndarray, np.ndarray]) -> JacobianNet:
+    """The frame of the net to fit, weights aside: the controlled joints' ranges (rad),
+    the tracked points, and the output scale, the typical |J| entry of ``check``."""
+    n, k = env.n_joints, env.sensor.points.count
+    q_low, q_high = np.array(env.task.q_low)[:n], np.array(env.task.q_high)[:n]
+    scale = float(np.sqrt(np.mean(check[1] ** 2)))  # typical |J| entry, px/rad
+    return JacobianNet((), (), q_low, q_high, k, round(scale, 3))
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    epochs = [row[0] for row in rows]
-    figure, (left, right) = plt.subplots(1, 2, figsize=(9, 3.5))
-    left.plot(epochs, [row[2] for row in rows], marker="o")
-    left.set(xlabel="epoch", ylabel="RMS residual of a move (px)", yscale="log")
-    right.plot(epochs, [row[3] for row in rows], marker="o", label="median")
-    right.plot(epochs, [row[4] for row in rows], marker="o", label="90th percentile")
-    right.set(xlabel="epoch", ylabel="|J_hat - J| / |J| (exact J)", yscale="log")
-    right.legend()
-    figure.suptitle(title, fontsize=9)
-    figure.tight_layout()
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=100)
-    plt.close(figure)
-    return buffer.getvalue()
+def _figures(fitting: Fitting, collect_s: float) -> dict[str, Any]:
+    """What a session adds to its entry in the record: the epochs done at its end and its
+    seconds of collecting."""
+    return {"epochs_at_end": len(fitting.rows), "collect_s": round(collect_s, 2)}
