@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .joint_limits import pushing_out, step_within_limits
-from .view_keeping import border_distance
+from .visibility import border_distance
 
 #: ``law(J, e)``: a joint step (rad) for Jacobian J (px/rad) and image error e (px).
 Law = Callable[[np.ndarray, np.ndarray], np.ndarray]

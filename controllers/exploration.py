@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .view_keeping import border_distance
-from .visibility import common_rows
+from .visibility import border_distance, common_rows
 
 
 class Exploration:

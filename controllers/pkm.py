@@ -25,7 +25,7 @@ from .step_laws import (
     gradient_step,
     split_step,
 )
-from .view_keeping import border_distance
+from .visibility import border_distance
 
 LAWS = ("gauss-newton", "gradient")
 BORDER_PX = 20.0  # px: how near the image border a box step may bring a point
@@ -105,6 +105,7 @@ class PKMController(Controller):
 
     name = "pkm"
 
+    # Over 80 lines: it only checks and stores the parameters the class docstring lists.
     def __init__(
         self,
         spec_or_env: ServoSpec | gym.Env,

@@ -1,5 +1,6 @@
 """Feature rows a controller measured: a measurement's visibility says which points are
-current; the others hold a stale value (``on_lost="continue"``)."""
+current; the others hold a stale value (``on_lost="continue"``); and how far image points
+are from leaving the image."""
 
 from __future__ import annotations
 
@@ -41,3 +42,9 @@ class HiddenFeatures:
             estimate = np.where(rows, s, last_s + last_jacobian @ (q - last_q))
         self._last = (estimate, q, jacobian)
         return estimate
+
+
+def border_distance(features: np.ndarray, image_size: tuple[int, int]) -> np.ndarray:
+    """Per point [x, y] (px): distance to the nearest image border, negative outside."""
+    points = np.asarray(features, dtype=float).reshape(-1, 2)
+    return np.minimum(points, np.asarray(image_size, dtype=float) - points).min(axis=1)

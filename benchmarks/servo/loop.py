@@ -54,15 +54,8 @@ def servo(
     ``arm_stop``."""
     if budget < 1 or success_px <= 0 or lost_steps < 1:
         raise ValueError("need budget >= 1, success_px > 0 and lost_steps >= 1")
-    limited, spec = LimitedArm(arm), controller.spec
-    if servo_spec(arm, source) != spec:
-        raise ValueError("the controller was built for another arm or camera (servo_spec)")
-    goal = np.asarray(goal_px, dtype=float).ravel()
-    reading = source.read()
-    if not reading.visible.all():
-        raise ValueError("the first frame does not show every marker: nothing to start from")
-    m = Measurement(reading.features_px, goal, reading.visible, limited.read_joints())
-    log, lost = StepLog(spec), np.zeros(spec.n_points, dtype=int)
+    limited, goal, reading, m = _first_measurement(controller.spec, arm, source, goal_px)
+    log, lost = StepLog(controller.spec), np.zeros(controller.spec.n_points, dtype=int)
     errors, phases, path = [m.rms_px], [], 0.0
     act_seconds = move_seconds = 0.0
     failure, success, stop = None, False, None
@@ -114,6 +107,34 @@ def servo(
         **step_times(len(phases), act_seconds, move_seconds, None),
         "errors_px": errors,
         "phases": phases,
+        **_hardware_fields(controller, log, limited, stop),
+    }
+
+
+def _first_measurement(
+    spec: ServoSpec, arm: JointArm, source: FeatureSource, goal_px: np.ndarray
+) -> tuple[LimitedArm, np.ndarray, FeatureReading, Measurement]:
+    """``arm`` behind its limits, the goal (2k,) px, the first frame and its measurement
+    (the joints read through the limits); ValueError where ``spec`` is not that of ``arm``
+    and ``source`` (``servo_spec``) or the first frame misses a marker."""
+    limited = LimitedArm(arm)
+    if servo_spec(arm, source) != spec:
+        raise ValueError("the controller was built for another arm or camera (servo_spec)")
+    goal = np.asarray(goal_px, dtype=float).ravel()
+    reading = source.read()
+    if not reading.visible.all():
+        raise ValueError("the first frame does not show every marker: nothing to start from")
+    m = Measurement(reading.features_px, goal, reading.visible, limited.read_joints())
+    return limited, goal, reading, m
+
+
+def _hardware_fields(
+    controller: Controller, log: StepLog, limited: LimitedArm, stop: dict[str, Any] | None
+) -> dict[str, Any]:
+    """The record's fields after the error and phase lists: no Jacobian cosines (no
+    exact Jacobian on hardware), the controller's events, the step log, the limits' clip
+    and refusal counts and the arm's stop."""
+    return {
         "jacobian_cosines": None,
         "events": [list(event) for event in controller.events],
         "steps": log.to_record(),
