@@ -23,8 +23,8 @@ from pydantic import (
     model_validator,
 )
 
-from pkm_gym.atomic_files import write_text_atomic
-from pkm_gym.nesting import loads_json
+from pkm_gym.files.atomic_files import write_text_atomic
+from pkm_gym.files.nesting import loads_json
 
 EPISODES = "episodes.jsonl"
 #: Fields that measure the machine, not the episode: they differ between runs.

@@ -24,9 +24,9 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from pkm_gym.atomic_files import write_bytes_atomic, write_text_atomic
+from pkm_gym.files.atomic_files import write_bytes_atomic, write_text_atomic
+from pkm_gym.files.nesting import loads_json
 from pkm_gym.measurement import Measurement
-from pkm_gym.nesting import loads_json
 
 from .ibvs import IBVSExactController
 from .models.shipped_models import resolve_model

@@ -72,8 +72,8 @@ def camera_in_body(model: mujoco.MjModel, cam_id: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ChainArrays:
-    """A sensor's constant inputs to the compiled kernels (``pkm_gym.view_prefilter``,
-    ``pkm_gym.compiled_step``), float64 and contiguous: the DH rows (n, 4) (a m, cos
+    """A sensor's constant inputs to the compiled kernels (``pkm_gym.compiled.view_prefilter``,
+    ``pkm_gym.compiled.step``), float64 and contiguous: the DH rows (n, 4) (a m, cos
     alpha, sin alpha, d m), DH frame 0 in the world (4, 4), the optical frame in frame n
     (4, 4), the fixed camera's [R | t] (3, 4) or (0, 4) for the wrist camera, and the
     points (k, 3) m, in frame n when ``in_hand``, else in the world."""

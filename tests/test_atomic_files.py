@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from pkm_gym.atomic_files import atomic_path, write_text_atomic
+from pkm_gym.files.atomic_files import atomic_path, write_text_atomic
 
 
 def test_file_appears_whole_or_not_at_all(tmp_path) -> None:

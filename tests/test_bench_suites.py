@@ -21,7 +21,7 @@ from pkm_gym.benchmarks.harness.suites import (
     shipped_suites,
     unique_seeds,
 )
-from pkm_gym.nesting import MAX_NESTING
+from pkm_gym.files.nesting import MAX_NESTING
 
 COMMON = ("pkm", "pkm[law=gradient]", "broyden", "ibvs-exact", "ibvs-goal")
 PUMA = "pkm_gym/Puma560EyeToHand-v0"

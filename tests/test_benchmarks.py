@@ -16,7 +16,7 @@ from pkm_gym.benchmarks.harness.suites import Suite, ad_hoc_suite, get_suite, pa
 from pkm_gym.benchmarks.media.video_episode import record_video
 from pkm_gym.benchmarks.records import EPISODES, TIMING_FIELDS, read_records
 from pkm_gym.cli import main
-from pkm_gym.video import MIN_FPS, MIN_SECONDS, MOTION_S, STRIP_PX
+from pkm_gym.files.video import MIN_FPS, MIN_SECONDS, MOTION_S, STRIP_PX
 
 EPISODE_KEYS = {
     "env",

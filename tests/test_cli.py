@@ -144,7 +144,7 @@ def test_every_option_has_help() -> None:
 
 
 def test_video_help_says_the_shortest_video() -> None:
-    from pkm_gym.video import MIN_SECONDS
+    from pkm_gym.files.video import MIN_SECONDS
 
     for command in ("demo", "video"):
         text = " ".join(_help(command).split())

@@ -108,7 +108,7 @@ def test_counts_are_singular_for_one() -> None:
 
 def test_the_fps_help_gives_the_video_modules_numbers() -> None:
     from pkm_gym.envs.pkm_env import PKMEnv
-    from pkm_gym.video import HOLD_FIRST_S, HOLD_LAST_S, MIN_FPS, MIN_SECONDS, MOTION_S
+    from pkm_gym.files.video import HOLD_FIRST_S, HOLD_LAST_S, MIN_FPS, MIN_SECONDS, MOTION_S
 
     text = FPS_HELP
     natural = PKMEnv.metadata["render_fps"]

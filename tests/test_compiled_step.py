@@ -1,4 +1,4 @@
-"""The native vector env's compiled step (``pkm_gym.compiled_step``) against its numpy
+"""The native vector env's compiled step (``pkm_gym.compiled.step``) against its numpy
 path, side by side on every id and option the vector env batches, and its projection
 against MuJoCo's own kinematics; the numpy fallback without numba."""
 
@@ -11,7 +11,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import pkm_gym  # noqa: F401  (registers the ids)
-from pkm_gym import compiled_step
+from pkm_gym.compiled import step as compiled_step
 from pkm_gym.measurement import commanded_angles
 from pkm_gym.registry import robot_view_ids
 

@@ -44,21 +44,28 @@ LAYERS = (
     # The hardware boundary: protocols, limits, sources, dry-run and simulated arms.
     ("pkm_gym.hardware",),
     ("pkm_gym.envs", "pkm_gym.model_view"),
-    ("pkm_gym.task_bank",),
+    ("pkm_gym.tasks.task_bank",),
     ("pkm_gym.tasks",),
-    ("pkm_gym.view_prefilter", "pkm_gym.compiled_step"),
+    # The fast extra's kernels; its package's root holds no code.
+    ("pkm_gym.compiled.view_prefilter", "pkm_gym.compiled.step", "pkm_gym.compiled"),
     ("pkm_gym.sensor",),
-    ("pkm_gym.features", "pkm_gym.overlay", "pkm_gym.video", "pkm_gym.assets"),
-    ("pkm_gym.mjcf_builder", "pkm_gym.rendering", "pkm_gym.camera", "pkm_gym.line_of_sight"),
+    ("pkm_gym.features", "pkm_gym.overlay", "pkm_gym.files.video", "pkm_gym.assets"),
+    (
+        "pkm_gym.mjcf_builder",
+        "pkm_gym.rendering",
+        "pkm_gym.camera",
+        "pkm_gym.tasks.line_of_sight",
+    ),
     ("pkm_gym.registry",),
     ("pkm_gym.robots",),
     (
         "pkm_gym.kinematics",
-        "pkm_gym.atomic_files",
+        "pkm_gym.files.atomic_files",
         "pkm_gym.measurement",
-        "pkm_gym.nesting",
+        "pkm_gym.files.nesting",
         "pkm_gym.image_jacobian",
         "pkm_gym.extras",
+        "pkm_gym.files",
     ),
 )
 #: The package root may import only from this layer down (no env, no sensor).

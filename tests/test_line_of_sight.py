@@ -7,14 +7,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from pkm_gym import line_of_sight
 from pkm_gym.assets import load_model
 from pkm_gym.benchmarks.checks.line_of_sight import CLEARANCE, POINT_SETS, compare_with_mujoco
-from pkm_gym.line_of_sight import SightLines, cast_geoms
 from pkm_gym.registry import get_view
 from pkm_gym.robots import ROBOTS, get_robot
 from pkm_gym.sensor import Sensor, tracked_points
-from pkm_gym.tasks import pose, sight_rays, unoccluded, unoccluded_batch
+from pkm_gym.tasks import line_of_sight, pose, sight_rays, unoccluded, unoccluded_batch
+from pkm_gym.tasks.line_of_sight import SightLines, cast_geoms
 
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))

@@ -1,4 +1,4 @@
-"""Tasks drawn in bulk (pkm_gym.task_bank): viewable by MuJoCo's own checks, the single
+"""Tasks drawn in bulk (pkm_gym.tasks.task_bank): viewable by MuJoCo's own checks, the single
 env's tasks in distribution, reproducible, taken from the bank in draw order; and the
 vector env's autoresets drawing from it."""
 
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import pkm_gym  # noqa: F401  (registers the ids)
-from pkm_gym.task_bank import TaskBank, draw_tasks
 from pkm_gym.tasks import pose, unoccluded
+from pkm_gym.tasks.task_bank import TaskBank, draw_tasks
 
 PUMA_EYE_TO_HAND = "pkm_gym/Puma560EyeToHand-v0"
 PUMA_EYE_IN_HAND = "pkm_gym/Puma560EyeInHand-v0"

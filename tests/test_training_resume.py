@@ -224,7 +224,7 @@ def test_sigterm_stops_the_cli_at_a_checkpoint_and_resume_finishes(tmp_path) -> 
 
 
 def test_the_vector_envs_state_holds_the_tasks_drawn_ahead() -> None:
-    """Autoresets take tasks drawn ahead in bulk (pkm_gym.task_bank): a vector env put in
+    """Autoresets take tasks drawn ahead in bulk (pkm_gym.tasks.task_bank): a vector env put in
     the state of another mid-run starts the same next episodes."""
     from pkm_gym.envs.sb3_vector import make_sb3_vector_env
 

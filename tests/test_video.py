@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import decode_video
 
-from pkm_gym import video
+from pkm_gym.files import video
 
 
 def _frames(count: int, width: int, height: int) -> list[np.ndarray]:

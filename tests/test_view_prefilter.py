@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import pkm_gym  # noqa: F401  (registers the ids)
-from pkm_gym import view_prefilter
+from pkm_gym.compiled import view_prefilter
 from pkm_gym.registry import robot_view_ids
-from pkm_gym.task_bank import draw_tasks
+from pkm_gym.tasks.task_bank import draw_tasks
 
 pytest.importorskip("numba")
 IDS = [*robot_view_ids(), "pkm_gym/Puma560TwoDof-v0", "pkm_gym/Puma560FarLandmark-v0"]

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pkm_gym.atomic_files import atomic_path
+from pkm_gym.files.atomic_files import atomic_path
 
 from .summary_rows import controllers, groups, suites
 

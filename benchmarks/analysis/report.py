@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pkm_gym.atomic_files import write_text_atomic
+from pkm_gym.files.atomic_files import write_text_atomic
 
 from .episode_plots import plot_episode_error, plot_tangents, tangent_record
 from .plotting import save_figure

@@ -1,4 +1,4 @@
-"""The batched line of sight (``pkm_gym.line_of_sight``) against MuJoCo's own ray casts.
+"""The batched line of sight (``pkm_gym.tasks.line_of_sight``) against MuJoCo's own ray casts.
 
 For each robot and each set of tracked points (the eye-to-hand markers, the board
 landmarks and the far landmark seen from the wrist), configurations are drawn uniformly
@@ -21,11 +21,11 @@ import mujoco
 import numpy as np
 
 from pkm_gym.assets import load_model
-from pkm_gym.line_of_sight import GRAZING, SightLines
 from pkm_gym.registry import get_view
 from pkm_gym.robots import ROBOTS, get_robot
 from pkm_gym.sensor import Sensor, tracked_points
 from pkm_gym.tasks import pose, unoccluded
+from pkm_gym.tasks.line_of_sight import GRAZING, SightLines
 
 CLEARANCE = 0.02  # m, as the tasks cast
 #: (camera, points, landmarks): the tracked point sets whose line of sight tasks test.

@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 import pkm_gym  # noqa: F401  (registers the envs, sets the GL default)
 from pkm_gym import controllers
-from pkm_gym.atomic_files import write_text_atomic
+from pkm_gym.files.atomic_files import write_text_atomic
 from pkm_gym.rendering import open_renderer, scene_option, set_render_quality
 from pkm_gym.sensor import Sensor
 

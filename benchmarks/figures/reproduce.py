@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pkm_gym.atomic_files import write_text_atomic
+from pkm_gym.files.atomic_files import write_text_atomic
 
 from .common import FigureCheck, Sampling
 from .eye_in_hand import figures_2_7_2_8

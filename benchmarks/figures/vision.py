@@ -15,7 +15,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
-from pkm_gym.atomic_files import write_text_atomic
+from pkm_gym.files.atomic_files import write_text_atomic
 
 from ..analysis.plotting import save_figure
 from ..analysis.summary_file import read_summary_csv

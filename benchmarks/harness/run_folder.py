@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from pkm_gym.atomic_files import write_text_atomic
+from pkm_gym.files.atomic_files import write_text_atomic
 
 from ..analysis.report import REPORT_FILES
 from ..records import EPISODES

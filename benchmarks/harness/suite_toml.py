@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pkm_gym.nesting import check_nesting, nesting_error
+from pkm_gym.files.nesting import check_nesting, nesting_error
 
 from .suites import (
     Suite,

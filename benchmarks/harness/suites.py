@@ -13,7 +13,7 @@ from typing import Any
 import gymnasium as gym
 
 import pkm_gym  # noqa: F401  (registers the env ids)
-from pkm_gym.nesting import loads_json
+from pkm_gym.files.nesting import loads_json
 
 # Tasks within 1 rad per joint of the goal: local visual servoing, what these
 # controllers are for (the shipped suites set it in their TOML files).

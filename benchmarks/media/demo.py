@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pkm_gym.atomic_files import write_text_atomic
+from pkm_gym.files.atomic_files import write_text_atomic
 
 from ..analysis.episode_plots import plot_episode_error, plot_tangents
 from ..harness.suites import LOCAL_TASKS, Suite

@@ -15,9 +15,9 @@ import numpy as np
 
 from pkm_gym import controllers
 from pkm_gym.camera import PinholeCamera
+from pkm_gym.files.video import crop, paced, side_by_side, strip, titled, write_video
 from pkm_gym.overlay import draw_features
 from pkm_gym.registry import SCENE_CAMERA
-from pkm_gym.video import crop, paced, side_by_side, strip, titled, write_video
 
 from ..harness.episode import Episode
 from ..harness.suites import Suite
@@ -142,7 +142,7 @@ def record_video(
     ``video``: its frame rate, and the frames the file holds and how long it plays (s;
     a GIF stores a held frame once). At ``fps`` frames per second,
     or, with None, the env's, slowed for a short episode; the first and last frames are
-    held so that the video lasts at least ``pkm_gym.video.MIN_SECONDS``."""
+    held so that the video lasts at least ``pkm_gym.files.video.MIN_SECONDS``."""
     env = suite.make_env(render_mode="rgb_array")
     try:
         controller = controllers.make(spec, env)

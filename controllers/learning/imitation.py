@@ -38,7 +38,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from pkm_gym.atomic_files import write_bytes_atomic
+from pkm_gym.files.atomic_files import write_bytes_atomic
 from pkm_gym.registry import MAX_EPISODE_STEPS
 
 from ..base import Controller

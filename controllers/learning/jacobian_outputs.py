@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from pkm_gym.atomic_files import write_bytes_atomic, write_text_atomic
+from pkm_gym.files.atomic_files import write_bytes_atomic, write_text_atomic
 
 from ..jacobian_net import TRAINING_FILE, JacobianNet
 from .jacobian_fit import JacobianConfig

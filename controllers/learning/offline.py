@@ -24,8 +24,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from pkm_gym.atomic_files import write_bytes_atomic
 from pkm_gym.envs.spaces import error_observation
+from pkm_gym.files.atomic_files import write_bytes_atomic
 from pkm_gym.registry import MAX_EPISODE_STEPS
 
 from ..models.policy_files import save_policy

@@ -17,7 +17,7 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from pkm_gym.atomic_files import write_bytes_atomic
+from pkm_gym.files.atomic_files import write_bytes_atomic
 
 from ..models.policy_files import save_policy
 from .hyperparameters import SBX_ALGORITHMS, run_hyperparameters

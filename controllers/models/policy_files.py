@@ -25,8 +25,8 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecNormalize
 
-from pkm_gym.atomic_files import write_bytes_atomic, write_text_atomic
-from pkm_gym.nesting import loads_json
+from pkm_gym.files.atomic_files import write_bytes_atomic, write_text_atomic
+from pkm_gym.files.nesting import loads_json
 
 DESCRIPTION_FILE = "policy.json"
 WEIGHTS_FILE = "policy.safetensors"

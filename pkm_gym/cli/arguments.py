@@ -13,7 +13,7 @@ from typing import NoReturn
 import numpy as np
 
 #: The help of a video's ``--fps``: the rate without it, and that a rate given wins. The
-#: numbers are ``pkm_gym.video``'s and the envs' render_fps (a test checks they agree);
+#: numbers are ``pkm_gym.files.video``'s and the envs' render_fps (a test checks they agree);
 #: importing them here would load OpenCV and MuJoCo for every command.
 FPS_HELP = (
     "frames per second, kept as given; without it, the env's 20, except that an episode "
@@ -113,7 +113,7 @@ def seed_text(text: str) -> str:
 
 def env_kwargs_text(text: str) -> str:
     """``text`` as given, once it parses as a JSON object."""
-    from pkm_gym.nesting import loads_json
+    from pkm_gym.files.nesting import loads_json
 
     try:
         kwargs = loads_json(text, "the JSON") if text else {}
@@ -128,7 +128,7 @@ def env_kwargs_text(text: str) -> str:
 
 def json_object(text: str) -> dict:
     """``text`` parsed, once it is a JSON object."""
-    from pkm_gym.nesting import loads_json
+    from pkm_gym.files.nesting import loads_json
 
     return loads_json(env_kwargs_text(text), "the JSON") if text else {}
 

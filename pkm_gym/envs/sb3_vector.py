@@ -95,7 +95,7 @@ class SB3VectorEnv(VecEnv):
         vector = self.vector
         arrays = {name: getattr(vector, name).copy() for name in STATE_ARRAYS}
         arrays["failure"] = np.array([list(FAILURES).index(f) for f in vector._failure])
-        # The tasks drawn ahead for autoresets (pkm_gym.task_bank), in the order taken.
+        # The tasks drawn ahead for autoresets (pkm_gym.tasks.task_bank), in the order taken.
         arrays["bank_starts"] = vector._bank._starts.copy()
         arrays["bank_goals"] = vector._bank._goals.copy()
         arms = vector._arm_rngs

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
-from pkm_gym import compiled_step
+from pkm_gym.compiled import step as compiled_step
 from pkm_gym.envs.options import EnvOptions
 
 #: Options the batch cannot honour, each with the value it needs.

@@ -1,7 +1,7 @@
 """A native vector env: N arms of one pkm-gym task stepped together.
 
 Kinematic control with model features needs only forward kinematics and a pinhole
-projection per step, and both are batched (compiled loops, ``pkm_gym.compiled_step``,
+projection per step, and both are batched (compiled loops, ``pkm_gym.compiled.step``,
 or numpy, ``Sensor.view_q``), so N arms cost about as much as a few single envs.
 Observations, rewards, terminations and pixel features equal those of N single
 ``PKMEnv`` on the same tasks to rounding (the test holds them to 1e-9).
@@ -45,7 +45,7 @@ Deliberate differences from Sync (each tested in ``tests/test_vector_parity.py``
   ``vector_kwargs`` (``gymnasium.error.Error``, before a vector env is made): give
   ``autoreset_mode=...`` as a keyword, as every other option.
 
-The step runs in compiled loops (``pkm_gym.compiled_step``) where numba is installed
+The step runs in compiled loops (``pkm_gym.compiled.step``) where numba is installed
 (the ``fast`` extra), else in numpy; ``compiled=False`` takes the numpy path, the
 reference (``compiled=True`` without numba is a ValueError). The two give the same
 observations, rewards and info to rounding (about 1e-13 px), from the same draws.
@@ -63,8 +63,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from pydantic import Field
 
-from pkm_gym import compiled_step
 from pkm_gym.assets import load_model
+from pkm_gym.compiled import step as compiled_step
 from pkm_gym.envs.camera_pose import CameraPose
 from pkm_gym.envs.options import (
     EnvOptions,
@@ -88,13 +88,13 @@ from pkm_gym.envs.vector_arguments import (
 from pkm_gym.envs.vector_attributes import PER_ARM, SETTABLE, SHARED, SyncAttributes
 from pkm_gym.envs.vector_measure import FAILURES, VectorMeasurement
 from pkm_gym.envs.vector_resets import VectorResets
-from pkm_gym.line_of_sight import SightLines
 from pkm_gym.measurement import commanded_angles
 from pkm_gym.registry import MAX_EPISODE_STEPS, get_view
 from pkm_gym.robots import get_robot
 from pkm_gym.sensor import Sensor, tracked_points
-from pkm_gym.task_bank import TaskBank
 from pkm_gym.tasks import task_spec
+from pkm_gym.tasks.line_of_sight import SightLines
+from pkm_gym.tasks.task_bank import TaskBank
 
 #: The vector env and the names that code imports from here (``sb3_vector``, the tests).
 __all__ = ["FAILURES", "PER_ARM", "SETTABLE", "SHARED", "PKMVectorEnv"]
@@ -229,7 +229,7 @@ class PKMVectorEnv(VectorResets, VectorMeasurement, SyncAttributes, VectorEnv):
 
     @property
     def compiled(self) -> bool:
-        """True when the step runs in compiled loops (``pkm_gym.compiled_step``)."""
+        """True when the step runs in compiled loops (``pkm_gym.compiled.step``)."""
         return self._kernels is not None
 
     @property

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from pkm_gym.compiled_step import StepKernels
+from pkm_gym.compiled.step import StepKernels
 from pkm_gym.envs.camera_pose import CameraPose
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.pose_error import chain_pose

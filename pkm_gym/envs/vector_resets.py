@@ -5,7 +5,7 @@ Seeds: ``reset(seed=s)`` (one integer) seeds one generator for the batch; a rese
 every arm gives arm i the i-th task of ``pkm_gym.tasks.sample_task_batch`` from it (the
 same seed gives the same batch), not the single env's task of any seed. Autoresets and
 resets of some arms take tasks from a bank drawn in bulk from that generator
-(``pkm_gym.task_bank``): the bank's k-th task starts the k-th episode, counted in steps
+(``pkm_gym.tasks.task_bank``): the bank's k-th task starts the k-th episode, counted in steps
 and within a step in arm order; a reset of every arm or a new seed empties it.
 ``reset(seed=[s_0, ..., s_{N-1}])`` gives arm i a generator of its own, seeded as
 ``PKMEnv.reset(seed=s_i)`` seeds the single env's, from which its tasks (this reset's
@@ -30,10 +30,10 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from pkm_gym.envs.options import EnvOptions
-from pkm_gym.line_of_sight import SightLines
 from pkm_gym.sensor import Sensor
-from pkm_gym.task_bank import TaskBank
 from pkm_gym.tasks import TaskSpec, given_configuration, joint_rows, sample_task_batch
+from pkm_gym.tasks.line_of_sight import SightLines
+from pkm_gym.tasks.task_bank import TaskBank
 
 
 class VectorResets:

@@ -10,9 +10,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pkm_gym.atomic_files import atomic_path
 from pkm_gym.envs.occlusion import detect_tracked
 from pkm_gym.features import detect_markers
+from pkm_gym.files.atomic_files import atomic_path
 from pkm_gym.hardware.protocols import FeatureReading
 from pkm_gym.registry import MARKER_COLOURS
 

@@ -8,12 +8,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from pkm_gym.line_of_sight import SightLines
+from pkm_gym.compiled.view_prefilter import possibly_viewable
 from pkm_gym.sensor import Sensor
+from pkm_gym.tasks.line_of_sight import SightLines
 from pkm_gym.tasks.sampling import GOAL_DRAWS, GOAL_TRIES, INIT_TRIES
 from pkm_gym.tasks.sight import LOS_CLEARANCE, unoccluded_batch
 from pkm_gym.tasks.spec import TaskSpec
-from pkm_gym.view_prefilter import possibly_viewable
 
 
 def viewable_batch(

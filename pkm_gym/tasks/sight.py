@@ -8,8 +8,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from pkm_gym.line_of_sight import SightLines
 from pkm_gym.sensor import Sensor
+from pkm_gym.tasks.line_of_sight import SightLines
 
 LOS_CLEARANCE = 0.02  # m: a ray may meet a geom this far short of a point (its marker)
 

@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 import viser
 
-from pkm_gym.nesting import loads_json
+from pkm_gym.files.nesting import loads_json
 from pkm_gym.registry import SCENE_CAMERA
 from pkm_gym.viewer.logged import LoggedEpisode, record_label
 from pkm_gym.viewer.rerun_log import RerunLog

@@ -20,7 +20,7 @@ def run_view(args: argparse.Namespace) -> int:
             raise ValueError(f"--rerun {args.rerun} exists: give a new file, or --force")
         args.rerun.parent.mkdir(parents=True, exist_ok=True)
     from pkm_gym.benchmarks.harness.episode import trusted
-    from pkm_gym.nesting import loads_json
+    from pkm_gym.files.nesting import loads_json
     from pkm_gym.viewer.app import serve
     from pkm_gym.viewer.logged import LoggedEpisode, replayable
     from pkm_gym.viewer.session import Choice, EpisodeSession

@@ -31,8 +31,8 @@ import torch
 from safetensors import SafetensorError
 from safetensors.numpy import load_file, save_file
 
-from pkm_gym.atomic_files import atomic_path, write_text_atomic
-from pkm_gym.nesting import loads_json
+from pkm_gym.files.atomic_files import atomic_path, write_text_atomic
+from pkm_gym.files.nesting import loads_json
 
 from ...models.policy_files import file_sha256
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pkm_gym.atomic_files import atomic_path
+from pkm_gym.files.atomic_files import atomic_path
 
 SUFFIXES = (".mp4", ".gif")
 MIN_SECONDS = 4.0  # the shortest episode video: first and last frames are held to reach it, s

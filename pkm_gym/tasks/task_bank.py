@@ -25,9 +25,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from pkm_gym.line_of_sight import SightLines
 from pkm_gym.sensor import Sensor
 from pkm_gym.tasks import GOAL_TRIES, INIT_TRIES, TaskSpec, viewable_batch
+from pkm_gym.tasks.line_of_sight import SightLines
 
 GOAL_BLOCK = 4096  # goal candidates drawn and tested together
 FIRST_STARTS = 2  # start candidates per goal in the first round; doubled each round
