@@ -12,7 +12,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from pkm_gym.envs.camera_pose import CameraPose
+from pkm_gym.envs.camera.camera_pose import CameraPose
 from pkm_gym.measurement import Measurement
 from pkm_gym.sensor import Sensor
 

@@ -15,7 +15,7 @@ from pkm_gym.robots.style import ArmStyle
 NAMESPACE = "pkm_gym"
 VERSION = "v0"
 MAX_EPISODE_STEPS = 200
-VECTOR_ENTRY_POINT = "pkm_gym.envs.vector_env:PKMVectorEnv"
+VECTOR_ENTRY_POINT = "pkm_gym.envs.vector.vector_env:PKMVectorEnv"
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ import pkm_gym  # noqa: F401  (registers the ids)
 from pkm_gym import controllers
 from pkm_gym.benchmarks.figures import vision as vision_figures
 from pkm_gym.benchmarks.figures.vision import FIGURES, write_vision_report
-from pkm_gym.envs.camera_pose import CameraPose, scaled_fovy, with_error
+from pkm_gym.envs.camera.camera_pose import CameraPose, scaled_fovy, with_error
 
 PUMA = "pkm_gym/Puma560EyeToHand-v0"
 ERROR = {"camera_error_m": 0.005, "camera_error_deg": 5.0, "focal_error_pct": 5.0}

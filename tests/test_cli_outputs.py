@@ -13,7 +13,7 @@ from PIL import Image
 from pkm_gym.cli import main
 from pkm_gym.cli.arguments import FPS_HELP
 from pkm_gym.cli.outputs import count
-from pkm_gym.cli.train_shared import train_summary
+from pkm_gym.cli.train.shared import train_summary
 
 ENV = "pkm_gym/Puma560EyeToHand-v0"
 TASK = ["--env", ENV, "--env-kwargs", '{"n_joints": 3}']

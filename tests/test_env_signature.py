@@ -15,7 +15,7 @@ import pytest
 
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.pkm_env import PKMEnv
-from pkm_gym.envs.vector_env import PKMVectorEnv
+from pkm_gym.envs.vector.vector_env import PKMVectorEnv
 
 #: The vector env's own arguments, before the options.
 VECTOR_OWN = ("num_envs", "max_episode_steps", "autoreset_mode", "compiled")

@@ -25,7 +25,7 @@ from pkm_gym.controllers.jacobian_net import (  # noqa: E402
     WEIGHTS_FILE,
     load_jacobian_net,
 )
-from pkm_gym.controllers.learning.jacobian_training import (  # noqa: E402
+from pkm_gym.controllers.learning.jacobian.training import (  # noqa: E402
     JacobianConfig,
     collect_moves,
     exact_jacobians,
@@ -275,7 +275,7 @@ def test_a_second_training_run_into_a_running_ones_folder_is_refused(tmp_path, c
     while it runs: a second run into it is refused in one line, --force or not."""
     from pkm_gym.benchmarks.harness.run_folder import run_lock
     from pkm_gym.cli import main
-    from pkm_gym.cli.train_shared import TRAIN_LOCK
+    from pkm_gym.cli.train.shared import TRAIN_LOCK
 
     out = tmp_path / "run"
     argv = ["train", "--algo", "jacobian", "--env", ENV_ID, "--env-kwargs", json.dumps(KWARGS)]

@@ -23,8 +23,9 @@ from resume_guards import no_unpickling, sigint_at_call  # noqa: E402
 
 from pkm_gym import cli  # noqa: E402
 from pkm_gym.controllers.jacobian_net import WEIGHTS_FILE  # noqa: E402
-from pkm_gym.controllers.learning import jacobian_fit, jacobian_training  # noqa: E402
-from pkm_gym.controllers.learning.jacobian_training import (  # noqa: E402
+from pkm_gym.controllers.learning.jacobian import fit as jacobian_fit  # noqa: E402
+from pkm_gym.controllers.learning.jacobian import training as jacobian_training  # noqa: E402
+from pkm_gym.controllers.learning.jacobian.training import (  # noqa: E402
     JacobianConfig,
     collect_moves,
     resume_jacobian,

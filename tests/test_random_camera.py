@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import pkm_gym  # noqa: F401  (registers the ids)
-from pkm_gym.envs.camera_pose import CameraPose
-from pkm_gym.envs.random_camera import (
+from pkm_gym.envs.camera.camera_pose import CameraPose
+from pkm_gym.envs.camera.random_camera import (
     CameraDistribution,
     look_at_quat,
     random_camera,

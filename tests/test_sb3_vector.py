@@ -11,7 +11,7 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3 import PPO, SAC, HerReplayBuffer  # noqa: E402
 from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
 
-from pkm_gym.envs.sb3_vector import make_sb3_vector_env  # noqa: E402
+from pkm_gym.envs.vector.sb3_vector import make_sb3_vector_env  # noqa: E402
 
 ENV_ID = "pkm_gym/Puma560EyeInHand-v0"
 

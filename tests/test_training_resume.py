@@ -27,7 +27,7 @@ from safetensors.numpy import load_file  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
 from pkm_gym import cli, controllers  # noqa: E402
-from pkm_gym.cli.train_shared import CHECKPOINT_EVERY  # noqa: E402
+from pkm_gym.cli.train.shared import CHECKPOINT_EVERY  # noqa: E402
 from pkm_gym.controllers.learning.state.checkpoints import (  # noqa: E402
     CHECKPOINT_DIR,
     DEFAULT_EVERY,
@@ -226,7 +226,7 @@ def test_sigterm_stops_the_cli_at_a_checkpoint_and_resume_finishes(tmp_path) -> 
 def test_the_vector_envs_state_holds_the_tasks_drawn_ahead() -> None:
     """Autoresets take tasks drawn ahead in bulk (pkm_gym.tasks.task_bank): a vector env put in
     the state of another mid-run starts the same next episodes."""
-    from pkm_gym.envs.sb3_vector import make_sb3_vector_env
+    from pkm_gym.envs.vector.sb3_vector import make_sb3_vector_env
 
     kwargs = {"n_joints": 3, "max_episode_steps": 5}
     first = make_sb3_vector_env(ENV_ID, 4, **kwargs)

@@ -17,8 +17,8 @@ from gymnasium.utils.env_checker import check_env, data_equivalence
 from gymnasium.vector import AutoresetMode
 
 import pkm_gym  # noqa: F401  (registers the ids)
-from pkm_gym.envs.camera_pose import CameraPose
-from pkm_gym.envs.vector_env import PER_ARM, SHARED
+from pkm_gym.envs.camera.camera_pose import CameraPose
+from pkm_gym.envs.vector.vector_env import PER_ARM, SHARED
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 

@@ -78,7 +78,7 @@ def _env_only(arms: int, steps: int, seed: int) -> float:
     """Env steps/s of the SB3 view of the vector env under random actions."""
     import numpy as np
 
-    from pkm_gym.envs.sb3_vector import make_sb3_vector_env
+    from pkm_gym.envs.vector.sb3_vector import make_sb3_vector_env
 
     venv = make_sb3_vector_env(ENV_ID, arms, **ENV_KWARGS)
     venv.seed(seed)

@@ -31,7 +31,7 @@ def build_env(
 ) -> VecEnv:
     """One Monitor-wrapped env, or ``num_envs`` > 1 arms of the native vector env."""
     if num_envs > 1:
-        from pkm_gym.envs.sb3_vector import make_sb3_vector_env
+        from pkm_gym.envs.vector.sb3_vector import make_sb3_vector_env
 
         venv: VecEnv = VecMonitor(make_sb3_vector_env(env_id, num_envs, **env_kwargs))
     else:

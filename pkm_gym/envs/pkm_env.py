@@ -27,6 +27,7 @@ from gymnasium.envs.registration import EnvSpec
 from pydantic import Field
 
 from pkm_gym.assets import load_model, mjcf_dir
+from pkm_gym.envs.camera.task_camera import TaskCamera
 from pkm_gym.envs.env_features import EnvFeatures
 from pkm_gym.envs.env_observation import EnvObservation
 from pkm_gym.envs.env_rendering import EnvRendering
@@ -47,7 +48,6 @@ from pkm_gym.envs.pose_error import PoseFrame
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.scene_render import SceneRenderer
 from pkm_gym.envs.spaces import env_spaces, joint_normaliser
-from pkm_gym.envs.task_camera import TaskCamera
 from pkm_gym.measurement import ServoSpec, commanded_angles_one
 from pkm_gym.mjcf_builder import compile_model, model_file_name
 from pkm_gym.registry import EYE_TO_HAND, get_view

@@ -26,7 +26,7 @@ from stable_baselines3.common.utils import get_device
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 from pkm_gym.envs.generators import generator_from_state, generator_state
-from pkm_gym.envs.sb3_vector import SB3VectorEnv
+from pkm_gym.envs.vector.sb3_vector import SB3VectorEnv
 
 from .checkpoints import global_rng_state, set_global_rng_state
 

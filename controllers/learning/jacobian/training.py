@@ -34,8 +34,17 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from ..jacobian_net import JacobianNet
-from .jacobian_data import (
+from ...jacobian_net import JacobianNet
+from ..state.boundary_session import BoundarySession
+from ..state.checkpoints import (
+    Checkpoint,
+    StopSignals,
+    read_checkpoint,
+    settings_from_json,
+    write_checkpoint,
+)
+from ..state.jacobian_state import data_digest
+from .data import (
     TRAINING_KEY,
     Moves,
     check_configurations,
@@ -44,17 +53,8 @@ from .jacobian_data import (
     relative_errors,
     training_seeds,
 )
-from .jacobian_fit import Fitting, JacobianConfig, fit_epoch, fit_tensors, to_numpy
-from .jacobian_outputs import CURVE_COLUMNS, versions, write_outputs
-from .state.boundary_session import BoundarySession
-from .state.checkpoints import (
-    Checkpoint,
-    StopSignals,
-    read_checkpoint,
-    settings_from_json,
-    write_checkpoint,
-)
-from .state.jacobian_state import data_digest
+from .fit import Fitting, JacobianConfig, fit_epoch, fit_tensors, to_numpy
+from .outputs import CURVE_COLUMNS, versions, write_outputs
 
 __all__ = [
     "CURVE_COLUMNS",

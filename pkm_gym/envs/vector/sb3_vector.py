@@ -13,7 +13,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvStepReturn
 
 from pkm_gym.envs.generators import generator_from_state, generator_state
-from pkm_gym.envs.vector_env import FAILURES, PKMVectorEnv
+from pkm_gym.envs.vector.vector_env import FAILURES, PKMVectorEnv
 
 #: The vector env's arrays that ``SB3VectorEnv.state`` keeps: joint angles (rad, all
 #: joints), goal pixels (px) and their normalised form, the latest measurement (px,

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from pkm_gym.envs.camera_pose import CameraPose
+from pkm_gym.envs.camera.camera_pose import CameraPose
 
 
 @dataclass(frozen=True)

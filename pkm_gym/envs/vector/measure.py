@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from pkm_gym.compiled.step import StepKernels
-from pkm_gym.envs.camera_pose import CameraPose
+from pkm_gym.envs.camera.camera_pose import CameraPose
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.pose_error import chain_pose
 from pkm_gym.sensor import Sensor

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from pkm_gym.cli.train_shared import boundary_run_done, command_line
+from pkm_gym.cli.train.shared import boundary_run_done, command_line
 
 
 def start_imitation(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
@@ -52,9 +52,9 @@ def continue_imitation(args: argparse.Namespace, folder: Path, run: dict[str, An
 
 
 def start_jacobian(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
-    """A learned Jacobian (controllers/learning/jacobian_training.py) from ``--steps``
+    """A learned Jacobian (controllers/learning/jacobian/training.py) from ``--steps``
     random moves of ``--num-envs`` arms (default 1024)."""
-    from pkm_gym.controllers.learning.jacobian_training import JacobianConfig, teach_jacobian
+    from pkm_gym.controllers.learning.jacobian.training import JacobianConfig, teach_jacobian
 
     arms = args.num_envs if args.num_envs > 1 else JacobianConfig.arms
     config = JacobianConfig(moves=args.steps, arms=arms)
@@ -75,7 +75,7 @@ def start_jacobian(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> i
 def continue_jacobian(args: argparse.Namespace, folder: Path, run: dict[str, Any]) -> int:
     """``train --resume DIR`` of a learned Jacobian: its moves collected again, then the
     fit from its checkpoint to its last epoch."""
-    from pkm_gym.controllers.learning.jacobian_training import resume_jacobian
+    from pkm_gym.controllers.learning.jacobian.training import resume_jacobian
 
     moves = run["config"]["moves"]
     if args.steps is not None and args.steps != moves:

@@ -18,10 +18,10 @@ import torch
 
 from pkm_gym.files.atomic_files import write_bytes_atomic, write_text_atomic
 
-from ..jacobian_net import TRAINING_FILE, JacobianNet
-from .jacobian_fit import JacobianConfig
-from .learning_curves import curve_csv
-from .state.boundary_session import BoundarySession
+from ...jacobian_net import TRAINING_FILE, JacobianNet
+from ..learning_curves import curve_csv
+from ..state.boundary_session import BoundarySession
+from .fit import JacobianConfig
 
 CURVE_COLUMNS = ("epoch", "seconds", "train_rms_px", "check_rel_median", "check_rel_p90")
 

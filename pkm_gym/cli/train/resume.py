@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from pkm_gym.cli.train_boundary import continue_imitation, continue_jacobian
-from pkm_gym.cli.train_shared import TRAIN_LOCK, checkpoint_every, command_line, trained
+from pkm_gym.cli.train.boundary import continue_imitation, continue_jacobian
+from pkm_gym.cli.train.shared import TRAIN_LOCK, checkpoint_every, command_line, trained
 
 #: The options a resumed run takes from its checkpoint's ``run``, by its key there.
 RESUMED_OPTIONS = (

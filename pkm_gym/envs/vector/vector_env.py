@@ -23,7 +23,7 @@ others), ``info["final_info"]`` the batched info of the step that finished them 
 the finished arms), and the rest of ``info`` is the new episodes' reset info for those
 arms. Disabled: reset the finished arms with ``options={"reset_mask": mask}``.
 
-Seeds, given tasks and resets of some arms: ``pkm_gym.envs.vector_resets``. The parts:
+Seeds, given tasks and resets of some arms: ``pkm_gym.envs.vector.resets``. The parts:
 its arguments (``vector_arguments``), resets, measurement (``vector_measure``) and the
 single env's attributes (``vector_attributes``).
 
@@ -65,7 +65,7 @@ from pydantic import Field
 
 from pkm_gym.assets import load_model
 from pkm_gym.compiled import step as compiled_step
-from pkm_gym.envs.camera_pose import CameraPose
+from pkm_gym.envs.camera.camera_pose import CameraPose
 from pkm_gym.envs.options import (
     EnvOptions,
     NonNegative,
@@ -79,15 +79,15 @@ from pkm_gym.envs.options import (
 from pkm_gym.envs.pose_error import chain_pose, pose_error_between
 from pkm_gym.envs.reward import FeatureReward
 from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
-from pkm_gym.envs.vector_arguments import (
+from pkm_gym.envs.vector.arguments import (
     as_autoreset_mode,
     check_batched,
     check_compiled,
     positive_int,
 )
-from pkm_gym.envs.vector_attributes import PER_ARM, SETTABLE, SHARED, SyncAttributes
-from pkm_gym.envs.vector_measure import FAILURES, VectorMeasurement
-from pkm_gym.envs.vector_resets import VectorResets
+from pkm_gym.envs.vector.attributes import PER_ARM, SETTABLE, SHARED, SyncAttributes
+from pkm_gym.envs.vector.measure import FAILURES, VectorMeasurement
+from pkm_gym.envs.vector.resets import VectorResets
 from pkm_gym.measurement import commanded_angles
 from pkm_gym.registry import MAX_EPISODE_STEPS, get_view
 from pkm_gym.robots import get_robot

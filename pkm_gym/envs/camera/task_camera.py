@@ -8,10 +8,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from pkm_gym.envs.camera_jitter import jitter_camera
-from pkm_gym.envs.camera_pose import CameraPose, with_error
+from pkm_gym.envs.camera.camera_jitter import jitter_camera
+from pkm_gym.envs.camera.camera_pose import CameraPose, with_error
+from pkm_gym.envs.camera.random_camera import random_camera, working_ball
 from pkm_gym.envs.options import EnvOptions
-from pkm_gym.envs.random_camera import random_camera, working_ball
 from pkm_gym.robots import get_style
 
 # Mixed into the reset seed: the camera's own random stream, apart from the task's.

@@ -18,9 +18,9 @@ from pkm_gym.cli.arguments import (
     positive,
 )
 from pkm_gym.cli.outputs import claim_output
-from pkm_gym.cli.train_boundary import start_imitation, start_jacobian
-from pkm_gym.cli.train_resume import resume_training
-from pkm_gym.cli.train_shared import TRAIN_LOCK, checkpoint_every, command_line, trained
+from pkm_gym.cli.train.boundary import start_imitation, start_jacobian
+from pkm_gym.cli.train.resume import resume_training
+from pkm_gym.cli.train.shared import TRAIN_LOCK, checkpoint_every, command_line, trained
 
 if TYPE_CHECKING:
     from pkm_gym.benchmarks.harness.suites import Suite

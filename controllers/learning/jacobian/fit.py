@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from ..jacobian_net import JacobianNet
-from .jacobian_data import Moves, relative_errors
-from .state.jacobian_state import run_state, set_run_state
+from ...jacobian_net import JacobianNet
+from ..state.jacobian_state import run_state, set_run_state
+from .data import Moves, relative_errors
 
 
 @dataclass(frozen=True)

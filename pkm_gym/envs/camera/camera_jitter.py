@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from pkm_gym.envs.camera_pose import turned
+from pkm_gym.envs.camera.camera_pose import turned
 
 
 def jitter_camera(
