@@ -73,3 +73,17 @@ def test_a_run_trains_at_the_ratio_it_was_given(tmp_path, capsys) -> None:
     assert record["hyperparameters"]["batch_size"] == 256  # the table's, kept
     # 200 env steps of 4 arms after learning starts: 50 updates of one gradient step.
     assert record["gradient_steps_done"] == (400 - 200) // 4
+
+
+def test_a_run_leaves_no_logger_folder_in_the_temporary_directory(tmp_path, monkeypatch):
+    import tempfile
+
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    overrides = {"n_steps": 64, "batch_size": 64}
+    train("ppo", ENV_ID, ENV_KWARGS, 64, tmp_path / "run", progress=False, overrides=overrides)
+    assert (tmp_path / "run" / "training.json").is_file()
+    # SB3's default logger leaves an SB3-<date> folder (torch may leave its own caches).
+    assert [path.name for path in scratch.iterdir() if path.name.startswith("SB3-")] == []

@@ -13,6 +13,7 @@ import gymnasium as gym
 import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ProgressBarCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
@@ -45,7 +46,14 @@ def build_env(
 
 def build_model(algo: str, hp: dict[str, Any], venv: VecEnv, seed: int) -> BaseAlgorithm:
     """The model of ``algo`` (SB3's, or sbx's for an sbx algorithm) on ``venv``, seeded,
-    on the CPU."""
+    on the CPU, with a logger that writes nothing (SB3's default makes a folder in the
+    temporary directory at every ``learn``)."""
+    model = _new_model(algo, hp, venv, seed)
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
+
+
+def _new_model(algo: str, hp: dict[str, Any], venv: VecEnv, seed: int) -> BaseAlgorithm:
     if algo in SBX_ALGORITHMS:
         from .sbx_training import build_sbx_model
 
