@@ -78,7 +78,9 @@ def write_models(directory: Path) -> list[Path]:
 
 def main() -> None:
     """Regenerate the committed models: ``python -m pkm_gym.mjcf_builder [DIR]``."""
-    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m pkm_gym.mjcf_builder", description=main.__doc__
+    )
     parser.add_argument("directory", nargs="?", type=Path, default=SOURCE_MJCF_DIR)
     args = parser.parse_args()
     for path in write_models(args.directory):
