@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import queue
 import re
+import signal
 import threading
 import time
 from collections.abc import Callable
@@ -373,19 +374,32 @@ def serve(
     rerun: Path | None = None,
 ) -> None:
     """Serve the page of ``source`` at http://host:port until Ctrl-C, then stop the
-    server, close the source and the recording."""
+    server, close the source and the recording. Ctrl-C sets the loop's stop event rather
+    than raising in whatever the loop is doing (a push to the server's thread among it),
+    so the loop ends at its next tick and the server stops from a known state."""
     server = viser.ViserServer(host=host, port=port, verbose=False)
-    log, app = None, None
+    log, app, stop = None, None, threading.Event()
+    previous = _stop_on_ctrl_c(stop)
     try:  # from here on, Ctrl-C (at any point) stops the server and closes what is open
         log = RerunLog(rerun) if rerun is not None else None
         app = ViewerApp(server, source, records, out, rerun=log)
         url = f"http://{host}:{server.get_port()}"
         print(f"pkm-gym view: {url} (Ctrl-C to stop)", flush=True)
-        app.run(threading.Event())
-    except KeyboardInterrupt:
+        app.run(stop)
+    except KeyboardInterrupt:  # off the main thread no handler is set: Ctrl-C raises
         pass
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
         server.stop()
         (source if app is None else app.source).close()
         if log is not None:
             log.close()
+
+
+def _stop_on_ctrl_c(stop: threading.Event) -> Any:
+    """Make SIGINT set ``stop``; the handler it replaces, or None off the main thread
+    (where Python cannot set one)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
