@@ -44,7 +44,7 @@ def utd_overrides(
     """The ``gradient_steps`` that give ``ratio`` gradient steps per env step on
     ``num_envs`` arms (``train_freq`` steps of them between updates, from ``overrides``
     or the table); ValueError for PPO, or where that count is not whole."""
-    if algo == "ppo" or algo not in ALGORITHMS and algo not in SBX_ALGORITHMS:
+    if algo != "sac" and algo not in SBX_ALGORITHMS:
         raise ValueError(f"an update-to-data ratio is for sac and sbx-*, not {algo!r}")
     train_freq = overrides.get("train_freq", hyperparameters(algo).get("train_freq", 1))
     if not isinstance(train_freq, int):
