@@ -226,12 +226,15 @@ def sweep(out: Path, steps: int = SWEEP_STEPS, seeds: str = VALIDATION_SEEDS) ->
     return best
 
 
-#: The budget runs: (config role, env id, joints, seeds).
+#: The budget runs, in the order the queue trains them: (config role, env id, joints,
+#: seeds). The first seed of every cell comes before the second and third of any.
 BUDGET = (
-    ("best", EYE_TO_HAND, 3, (0, 1, 2)),
+    ("best", EYE_TO_HAND, 3, (0,)),
     ("ppo", EYE_IN_HAND, 6, (0,)),
-    ("best", EYE_TO_HAND, 6, (0, 1, 2)),
+    ("best", EYE_TO_HAND, 6, (0,)),
     ("best", EYE_IN_HAND, 6, (0,)),
+    ("best", EYE_TO_HAND, 3, (1, 2)),
+    ("best", EYE_TO_HAND, 6, (1, 2)),
 )
 
 
