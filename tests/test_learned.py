@@ -169,3 +169,15 @@ def test_unknown_algo_is_refused(tmp_path) -> None:
     with pytest.raises(ValueError, match="unknown algo"):
         train("dqn", ENV_ID, ENV_KWARGS, 10, tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_learning_curve_names_what_each_reward_kind_sums() -> None:
+    """Every reward kind the env offers has its own return label on the curve's plot."""
+    from typing import get_args, get_type_hints
+
+    from pkm_gym.controllers.learning.sb3_outputs import RETURN_LABELS
+    from pkm_gym.envs.options import EnvOptions
+
+    kinds = get_args(get_type_hints(EnvOptions)["reward"])
+    assert set(RETURN_LABELS) == set(kinds)
+    assert len(set(RETURN_LABELS.values())) == len(kinds)

@@ -9,6 +9,7 @@ import io
 import json
 import pickle
 import signal
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,8 +65,17 @@ def _rolling_mean(values: np.ndarray) -> np.ndarray:
     return (sums[ends] - sums[starts]) / (ends - starts)
 
 
-def _curve_png(rows: list[tuple[int, float, int, bool]], title: str) -> bytes:
-    """Episode return and success rate (rolling means) against env steps, as PNG bytes."""
+#: What an episode's return sums, per reward kind of the env (pkm_gym/envs/reward.py).
+RETURN_LABELS = {
+    "dense": "sum of -RMS px / half diagonal px",
+    "sparse": "steps outside the success radius, negated",
+    "log": "sum of -log(1 + RMS px) / log 101",
+}
+
+
+def _curve_png(rows: list[tuple[int, float, int, bool]], title: str, reward: str) -> bytes:
+    """Episode return (of the env's ``reward`` kind) and success rate (rolling means)
+    against env steps, as PNG bytes."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -77,7 +87,7 @@ def _curve_png(rows: list[tuple[int, float, int, bool]], title: str) -> bytes:
     label = f"rolling mean, {ROLLING_EPISODES} episodes"
     returns_axes.plot(steps, returns, ".", color="0.7", markersize=3, label="episode")
     returns_axes.plot(steps, _rolling_mean(returns), color="C0", label=label)
-    returns_axes.set_ylabel("episode return\n(sum of -RMS px / half diagonal px)")
+    returns_axes.set_ylabel(f"episode return\n({RETURN_LABELS[reward]})")
     returns_axes.legend(loc="lower right", fontsize="small")
     success_axes.plot(steps, _rolling_mean(successes), color="C2")
     success_axes.set_ylim(-0.05, 1.05)
@@ -87,7 +97,7 @@ def _curve_png(rows: list[tuple[int, float, int, bool]], title: str) -> bytes:
         returns_axes.text(
             0.5, 0.5, "no finished episode", ha="center", transform=returns_axes.transAxes
         )
-    figure.suptitle(title, fontsize="medium")
+    figure.suptitle(textwrap.fill(title, 100), fontsize="medium")
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png")
     return buffer.getvalue()
@@ -124,7 +134,8 @@ def write_outputs(
         save_policy(model, normalizer, out_dir)
     csv_path, png_path = out_dir / "learning_curve.csv", out_dir / "learning_curve.png"
     write_bytes_atomic(csv_path, _curve_csv(rows))
-    write_bytes_atomic(png_path, _curve_png(rows, f"{algo.upper()} on {env_id} {env_kwargs}"))
+    title = f"{algo.upper()} on {env_id} {env_kwargs}"
+    write_bytes_atomic(png_path, _curve_png(rows, title, env_kwargs.get("reward", "dense")))
     successes = np.array([row[3] for row in rows[-ROLLING_EPISODES:]], dtype=float)
     final_success_rate = float(successes.mean()) if len(successes) else 0.0
     wall_s = sum(session["wall_s"] for session in sessions)
