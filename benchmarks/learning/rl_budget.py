@@ -59,8 +59,13 @@ class Config:
     #: PPO takes the error as an observation; HER's relabelled goals would make it stale.
     error_obs: bool = False
 
-    def env_kwargs(self, n_joints: int) -> dict[str, Any]:
+    def env_kwargs(self, n_joints: int, env_id: str = EYE_TO_HAND) -> dict[str, Any]:
         kwargs = {"n_joints": n_joints, **BASE_KWARGS, "reward": self.reward}
+        # Eye-to-hand runs keep failure_reward=0, as the sweep ran (their episodes almost
+        # never fail: 9,984 episodes in the 3-joint seed 0's 2M steps); eye-in-hand runs
+        # are charged the default, without which PPO learned to lose the landmarks.
+        if env_id == EYE_TO_HAND:
+            kwargs["failure_reward"] = 0.0
         return kwargs | ({"error_obs": True} if self.error_obs else {})
 
 
@@ -87,7 +92,7 @@ PKM_GYM = str(Path(sys.executable).with_name("pkm-gym"))
 
 def _train_command(config: Config, env_id: str, n_joints: int, steps: int, seed: int, out: Path):
     argv = [PKM_GYM, "train", "--algo", config.algo, "--env", env_id]
-    argv += ["--env-kwargs", json.dumps(config.env_kwargs(n_joints))]
+    argv += ["--env-kwargs", json.dumps(config.env_kwargs(n_joints, env_id))]
     argv += ["--steps", str(steps), "--num-envs", str(ARMS), "--seed", str(seed)]
     if config.utd is not None:
         argv += ["--utd", str(config.utd)]
@@ -251,7 +256,8 @@ def budget(
             folder.parent.mkdir(parents=True, exist_ok=True)
             record = train_run(config, env_id, n_joints, steps, seed, folder)
             evaluation = folder.with_name(f"{name}-val")
-            records = evaluate(folder, env_id, config.env_kwargs(n_joints), seeds, evaluation)
+            kwargs = config.env_kwargs(n_joints, env_id)
+            records = evaluate(folder, env_id, kwargs, seeds, evaluation)
             if name not in _done_names(out, "budget"):
                 _append(out, "budget", _row(name, config, record, records))
             print(f"budget {name}: done", flush=True)

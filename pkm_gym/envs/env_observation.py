@@ -12,7 +12,7 @@ import numpy as np
 
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.pose_error import PoseFrame
-from pkm_gym.envs.reward import FeatureReward
+from pkm_gym.envs.reward import FeatureReward, failed_transitions
 from pkm_gym.envs.spaces import error_observation
 
 
@@ -28,6 +28,7 @@ class EnvObservation:
     n_features: int
     success_px: float
     active: np.ndarray
+    failure_reward: float
     q_goal: np.ndarray
     goal_px: np.ndarray
     features_px: np.ndarray
@@ -70,8 +71,16 @@ class EnvObservation:
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray:
         """Dense: minus the RMS point error in normalised image units; sparse: -1 where the
-        RMS point error exceeds ``success_px``, else 0. Works on batches."""
-        return self.reward_fn(achieved_goal, desired_goal)
+        RMS point error exceeds ``success_px``, else 0; log: -log(1 + RMS px) / log 101;
+        plus ``failure_reward`` where ``info`` (one info dict, or one per transition)
+        says the step ended in a failure. Works on batches."""
+        reward = self.reward_fn(achieved_goal, desired_goal)
+        failed = failed_transitions(info, reward.size)
+        if not failed.any():
+            return reward
+        return (reward + np.where(failed.reshape(reward.shape), self.failure_reward, 0.0)).astype(
+            reward.dtype
+        )
 
     def _set_features(self, features: list[float], visible: np.ndarray) -> None:
         self.features_px = np.array(features)

@@ -103,6 +103,11 @@ class EnvOptions:
     lost_steps: Annotated[int, Field(ge=1, le=1000)] = 30
     # "log": -log(1 + RMS px) / log(101), which weights the last pixels (reward.py).
     reward: Literal["dense", "sparse", "log"] = "dense"
+    # Added to the reward of a step that ends its episode in a failure (features behind
+    # the camera, out of the image, lost): None gives 200 steps (the registered step
+    # limit) at the reward of a one-diagonal error, so that within 200 steps ending an
+    # episode early never pays (reward.py); 0 adds nothing (the reward of 0.1.0).
+    failure_reward: Annotated[float, Field(le=0, allow_inf_nan=False)] | None = None
     # Adds obs["error"] = asinh(goal - features, px) per coordinate; for learners without
     # hindsight relabelling (HER changes desired_goal, not this), e.g. controllers.imitation.
     error_obs: bool = False

@@ -50,7 +50,7 @@ from pkm_gym.envs.scene_render import SceneRenderer
 from pkm_gym.envs.spaces import env_spaces, joint_normaliser
 from pkm_gym.measurement import ServoSpec, commanded_angles_one
 from pkm_gym.mjcf_builder import compile_model, model_file_name
-from pkm_gym.registry import EYE_TO_HAND, get_view
+from pkm_gym.registry import EYE_TO_HAND, MAX_EPISODE_STEPS, get_view
 from pkm_gym.robots import get_robot, get_style
 from pkm_gym.sensor import tracked_points
 from pkm_gym.tasks import draw_task, task_spec
@@ -105,6 +105,7 @@ class PKMEnv(EnvFeatures, EnvObservation, EnvRendering, gym.Env):
         on_lost: Literal["end", "continue"] = "continue",
         lost_steps: Annotated[int, Field(ge=1, le=1000)] = 30,
         reward: Literal["dense", "sparse", "log"] = "dense",
+        failure_reward: Annotated[float, Field(le=0, allow_inf_nan=False)] | None = None,
         error_obs: bool = False,
         terminate_on_success: bool = True,
         margin_px: NonNegative = 30.0,
@@ -180,6 +181,8 @@ class PKMEnv(EnvFeatures, EnvObservation, EnvRendering, gym.Env):
     def _set_up_step(self, opts: EnvOptions) -> None:
         """The reward, the spaces and the step's constants."""
         self.reward_fn = FeatureReward(opts.reward, self.image_size, self.n_points, opts.success_px)
+        #: Added to the reward of a step that ends the episode in a failure (reward.py).
+        self.failure_reward = self.reward_fn.failure_reward(opts.failure_reward, MAX_EPISODE_STEPS)
         self._q_gain, self._q_offset = joint_normaliser(
             self.q_low[self.active], self.q_high[self.active]
         )
@@ -344,6 +347,8 @@ class PKMEnv(EnvFeatures, EnvObservation, EnvRendering, gym.Env):
         rms_px = self.reward_fn.rms_px_one(obs["achieved_goal"], self._desired32)
         info = self._info(failure, clipped, rms_px)
         reward = self.reward_fn.from_rms_one(rms_px)
+        if failure is not None:  # rounded to float32 as compute_reward's batches are
+            reward = float(np.float32(reward + self.failure_reward))
         terminated = failure is not None or (self._end_on_success and info["is_success"])
         return obs, reward, terminated, False, info
 

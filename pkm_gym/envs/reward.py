@@ -4,6 +4,7 @@ logarithmic."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -34,11 +35,26 @@ class FeatureReward:
     def __init__(self, kind: str, image_size: tuple[int, int], n_points: int, success_px: float):
         width, height = image_size
         self.kind = kind
+        self._image_size = (width, height)
         self.n_points = n_points
         self.success_px = success_px
         self.scale = pixel_scale(image_size, n_points)  # px per normalised unit
         self.inverse_scale = 1.0 / self.scale
         self._per_px = 1.0 / (np.hypot(width, height) / 2.0)
+
+    @property
+    def floor(self) -> float:
+        """The reward of an RMS error of one image diagonal: the farthest normalised
+        (clipped to the image) features can be from a goal in the image, so no step in
+        view is rewarded less."""
+        return self.from_rms_one(float(np.hypot(*self._image_size)))
+
+    def failure_reward(self, option: float | None, horizon: int) -> float:
+        """What a step that ends its episode in a failure earns on top of its reward:
+        ``option``, or for None ``horizon`` steps at ``floor``, so that an episode of at
+        most ``horizon`` steps never earns more by failing than by staying in view (the
+        envs pass the registered step limit, 200, whatever limit an env runs under)."""
+        return float(option) if option is not None else horizon * self.floor
 
     @property
     def per_px(self) -> float:
@@ -81,3 +97,17 @@ class FeatureReward:
     def __call__(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
         """Reward (float32) for normalised achieved and desired features."""
         return self.from_rms(self.rms_px(achieved, desired))
+
+
+def failed_transitions(info: Any, size: int) -> np.ndarray:
+    """(size,) bool: which transitions of ``info`` ended in a failure (its "failure" is
+    not None). ``info``: None, one info dict (a single env's, or a vector env's with one
+    entry per arm), or one info dict per transition (HER's batches)."""
+    if info is None:
+        return np.zeros(size, dtype=bool)
+    if isinstance(info, dict):
+        failure = info.get("failure")
+        if isinstance(failure, np.ndarray):
+            return np.array([value is not None for value in failure.ravel()], dtype=bool)
+        return np.full(size, failure is not None)
+    return np.array([item.get("failure") is not None for item in np.ravel(info)], dtype=bool)

@@ -73,8 +73,10 @@ class SB3VectorEnv(VecEnv):
         obs, rewards, terminated, truncated, info = self.vector.step(self._actions)
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [
-            {"is_success": bool(success), "rms_px": float(rms)}
-            for success, rms in zip(info["is_success"], info["rms_px"], strict=True)
+            {"is_success": bool(success), "rms_px": float(rms), "failure": failure}
+            for success, rms, failure in zip(
+                info["is_success"], info["rms_px"], info["failure"], strict=True
+            )
         ]
         if "final_obs" in info:  # the finished arms' info: that of their last step
             final = info["final_info"]
@@ -82,6 +84,8 @@ class SB3VectorEnv(VecEnv):
                 infos[i]["terminal_observation"] = info["final_obs"][i]
                 infos[i]["is_success"] = bool(final["is_success"][i])
                 infos[i]["rms_px"] = float(final["rms_px"][i])
+                # HER's compute_reward reads it (PKMVectorEnv.compute_reward).
+                infos[i]["failure"] = final["failure"][i]
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return obs, rewards.astype(np.float32), dones, infos
 

@@ -77,7 +77,7 @@ from pkm_gym.envs.options import (
     reset_options,
 )
 from pkm_gym.envs.pose_error import chain_pose, pose_error_between
-from pkm_gym.envs.reward import FeatureReward
+from pkm_gym.envs.reward import FeatureReward, failed_transitions
 from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
 from pkm_gym.envs.vector.arguments import (
     as_autoreset_mode,
@@ -133,6 +133,7 @@ class PKMVectorEnv(VectorResets, VectorMeasurement, SyncAttributes, VectorEnv):
         on_lost: Literal["end", "continue"] = "continue",
         lost_steps: Annotated[int, Field(ge=1, le=1000)] = 30,
         reward: Literal["dense", "sparse", "log"] = "dense",
+        failure_reward: Annotated[float, Field(le=0, allow_inf_nan=False)] | None = None,
         error_obs: bool = False,
         terminate_on_success: bool = True,
         margin_px: NonNegative = 30.0,
@@ -193,6 +194,8 @@ class PKMVectorEnv(VectorResets, VectorMeasurement, SyncAttributes, VectorEnv):
         self._nominal_camera = CameraPose.from_model(self.model, self.sensor.cam_id)
         self._goal_q: np.ndarray | None = None  # the goals _goal_pose holds poses of
         self.reward_fn = FeatureReward(opts.reward, opts.image_size, n_points, opts.success_px)
+        #: As the single env's: what a step that ends an arm's episode in a failure adds.
+        self.failure_reward = self.reward_fn.failure_reward(opts.failure_reward, MAX_EPISODE_STEPS)
         use_kernels = compiled_step.available() if compiled is None else compiled
         self._kernels = (
             compiled_step.StepKernels.for_sensor(self.sensor, self.reward_fn)
@@ -368,6 +371,8 @@ class PKMVectorEnv(VectorResets, VectorMeasurement, SyncAttributes, VectorEnv):
         failed = self._codes != 0
         terminated = moving & (failed | (self.options.terminate_on_success & info["is_success"]))
         truncated = moving & (self.steps >= self.max_episode_steps)
+        if failed.any():  # rounded to float32 as the single env's reward
+            rewards = (rewards + np.where(failed, self.failure_reward, 0.0)).astype(np.float32)
         rewards = np.where(moving, rewards, 0.0).astype(float)
         done = terminated | truncated
         if mode == AutoresetMode.SAME_STEP and done.any():
@@ -412,8 +417,14 @@ class PKMVectorEnv(VectorResets, VectorMeasurement, SyncAttributes, VectorEnv):
     def compute_reward(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray:
-        """The single env's ``compute_reward`` on any batch (HER)."""
-        return self.reward_fn(achieved_goal, desired_goal)
+        """The single env's ``compute_reward`` on any batch (HER): ``info`` is None, the
+        vector env's info, or one info dict per transition."""
+        reward = self.reward_fn(achieved_goal, desired_goal)
+        failed = failed_transitions(info, reward.size)
+        if not failed.any():
+            return reward
+        penalty = np.where(failed.reshape(reward.shape), self.failure_reward, 0.0)
+        return (reward + penalty).astype(reward.dtype)
 
 
 def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
