@@ -58,6 +58,8 @@ nav:
   - Results:
       - Learning vs PKM: learned.md
       - Held-out benchmark summary: learned/heldout/summary.md
+      - "RL sweep: SAC, TQC, CrossQ": learned/rl/sweep.md
+      - "RL at 2M env steps": learned/rl/budget.md
       - "Vision: occlusion, noise, calibration": vision.md
       - The report's figures: figures/figures.md
       - Throughput: throughput.md

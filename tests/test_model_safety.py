@@ -30,6 +30,8 @@ SAC_3J = "puma560_eye_to_hand_3j_sac"
 CONVERTED = (SAC_3J, "puma560_eye_to_hand_3j_ppo", "puma560_eye_to_hand_6j_sac")
 #: PPO at 2M env steps on the held-out protocol's envs (docs/learned.md), normalised.
 PPO_2M = tuple(f"puma560_eye_to_hand_{n}j_ppo_2m_s{seed}" for n in (3, 6) for seed in (0, 1, 2))
+#: sbx's SAC at 2M env steps (benchmarks/learning/rl_budget.py), its actor exported.
+SAC_2M = ("puma560_eye_to_hand_3j_sac_2m_s0",)
 #: The models written in the safe format by training itself (docs/learned.md).
 TRAINED_SAFE = (
     "puma560_eye_to_hand_3j_dagger",
@@ -38,6 +40,7 @@ TRAINED_SAFE = (
     "puma560_eye_to_hand_3j_sac_log",
     "puma560_eye_to_hand_3j_ppo_log",
     *PPO_2M,
+    *SAC_2M,
 )
 OBS_KEYS = ("achieved_goal", "desired_goal", "observation")
 
@@ -272,7 +275,7 @@ def test_shipped_models_record_the_sha256_of_their_files() -> None:
 
 NORMALISED = (SAC_3J, "puma560_eye_to_hand_3j_ppo", "puma560_eye_to_hand_6j_sac")
 NORMALISED += ("puma560_eye_to_hand_3j_sac_log", "puma560_eye_to_hand_3j_ppo_log")
-NORMALISED += PPO_2M
+NORMALISED += PPO_2M + SAC_2M
 
 
 def _doctored_weights(tmp_path: Path, change, hashes: bool = True) -> Path:
