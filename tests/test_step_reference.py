@@ -14,9 +14,14 @@ import pytest
 import pkm_gym  # noqa: F401  (registers the ids)
 
 REFERENCE = Path(__file__).parent / "data" / "step_reference.npz"
+#: ``failure_reward=0``: the reward the reference was recorded with, before a step that
+#: ends in a failure was charged (tests/test_failure_reward.py checks the charge).
 CASES = {
-    "puma_eye_to_hand_noise": ("pkm_gym/Puma560EyeToHand-v0", {"pixel_noise": 0.5}),
-    "puma_eye_in_hand_3j": ("pkm_gym/Puma560EyeInHand-v0", {"n_joints": 3}),
+    "puma_eye_to_hand_noise": (
+        "pkm_gym/Puma560EyeToHand-v0",
+        {"pixel_noise": 0.5, "failure_reward": 0.0},
+    ),
+    "puma_eye_in_hand_3j": ("pkm_gym/Puma560EyeInHand-v0", {"n_joints": 3, "failure_reward": 0.0}),
 }
 STEPS = 1000
 #: Normalised observation units (1e-6 is 3e-4 px on a 640 px image): MuJoCo's and
