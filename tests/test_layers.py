@@ -56,6 +56,8 @@ LAYERS = (
         "pkm_gym.camera",
         "pkm_gym.tasks.line_of_sight",
     ),
+    # The line of sight's compiled loop: numpy and MuJoCo only.
+    ("pkm_gym.compiled.line_of_sight",),
     ("pkm_gym.registry",),
     ("pkm_gym.robots",),
     (

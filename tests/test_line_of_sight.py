@@ -64,3 +64,51 @@ def test_cast_geoms_leave_out_hidden_groups_and_transparent_geoms() -> None:
     model.geom_rgba[shown[0], 3] = 0.0
     model.geom_matid[shown[0]] = -1
     assert shown[0] not in cast_geoms(model, (3, 4))
+
+
+def _sight_case(robot_name: str, camera: str, n_points: int, landmarks: str):
+    robot, view = get_robot(robot_name), get_view(camera)
+    model = load_model(robot.name)
+    points = tracked_points(view, n_points, landmarks)
+    sensor = Sensor(robot, model, view, points, (640, 480))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_camlight(model, data)
+    sensor.fix_camera(data)
+    return robot, model, sensor, data
+
+
+DEFAULT_GRAZING = line_of_sight.GRAZING
+
+
+@pytest.mark.parametrize("grazing", [DEFAULT_GRAZING, 0.002, 0.05])
+@pytest.mark.parametrize("robot_name", sorted(ROBOTS))
+@pytest.mark.parametrize("point_set", POINT_SETS, ids=lambda s: f"{s[0]}-{s[2]}")
+def test_the_compiled_check_gives_the_numpy_verdicts(
+    robot_name, point_set, grazing, monkeypatch
+) -> None:
+    """The same blocked and unsure rays, also with margins wide enough that many rays
+    are unsure (every test's unsure branch taken)."""
+    pytest.importorskip("numba")
+    robot, model, sensor, data = _sight_case(robot_name, *point_set)
+    monkeypatch.setattr(line_of_sight, "GRAZING", grazing)
+    compiled = SightLines(robot, model, sensor.points.hidden_groups, compiled=True)
+    reference = SightLines(robot, model, sensor.points.hidden_groups, compiled=False)
+    q = np.random.default_rng(5).uniform(robot.q_min, robot.q_max, (2000, robot.n_joints))
+    frames = compiled.frames(q)
+    rays = (frames, *sight_rays(sensor, data, frames), CLEARANCE)
+    got, expected = compiled.check(*rays), reference.check(*rays)
+    np.testing.assert_array_equal(got.blocked, expected.blocked)
+    np.testing.assert_array_equal(got.unsure, expected.unsure)
+    if grazing == DEFAULT_GRAZING:  # both outcomes occur among the rays
+        assert 0 < expected.blocked.sum() < expected.blocked.size
+    if grazing == 0.05:  # a margin this wide leaves many rays unsure
+        assert expected.unsure.sum() > 20
+
+
+def test_the_compiled_check_shares_the_numpy_constants() -> None:
+    from pkm_gym.compiled import line_of_sight as compiled
+
+    assert (compiled.MINVAL, compiled.SLANT) == (line_of_sight.MINVAL, line_of_sight.SLANT)
+    kinds = (line_of_sight.PLANE, line_of_sight.CAPSULE, line_of_sight.CYLINDER, line_of_sight.BOX)
+    assert kinds == (compiled.PLANE, compiled.CAPSULE, compiled.CYLINDER, compiled.BOX)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+import pkm_gym.compiled.line_of_sight as compiled_sight
 from pkm_gym.kinematics import Robot, forward_kinematics
 
 MINVAL = 1e-15  # mjMINVAL, mujoco/include/mujoco/mjtype.h: the least denominator
@@ -194,9 +195,19 @@ def cast_geoms(model: mujoco.MjModel, hidden_groups: tuple[int, ...]) -> np.ndar
 
 class SightLines:
     """The line of sight of one arm's model for batches of configurations (module doc).
-    ``hidden_groups``: the geom groups left out of the casts (as in ``unoccluded``)."""
+    ``hidden_groups``: the geom groups left out of the casts (as in ``unoccluded``);
+    ``compiled``: ``check`` in compiled code (None: where numba is installed)."""
 
-    def __init__(self, robot: Robot, model: mujoco.MjModel, hidden_groups: tuple[int, ...]) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        model: mujoco.MjModel,
+        hidden_groups: tuple[int, ...],
+        compiled: bool | None = None,
+    ) -> None:
+        if compiled and not compiled_sight.available():
+            raise RuntimeError('compiled=True needs numba: pip install "pkm-gym[fast]"')
+        self.compiled = compiled_sight.available() if compiled is None else compiled
         self.robot, self.model = robot, model
         geoms = cast_geoms(model, hidden_groups)
         for geom in geoms:
@@ -222,6 +233,7 @@ class SightLines:
             for frame in np.unique(self._frame_index[self._frame_index >= 0])
         ]
         self._plane = self.types == PLANE
+        self._compiled_geoms: dict[str, np.ndarray] | None = None
 
     def _frame_of_each_geom(self, geoms: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """The DH frame (0..n) of each geom's body, -1 for the scene's static bodies, and
@@ -278,13 +290,44 @@ class SightLines:
         out[~moving] = self._static_mat[geoms[~moving]]
         return out
 
+    @property
+    def compiled_geoms(self) -> dict[str, np.ndarray]:
+        """The cast geoms' constants as ``pkm_gym.compiled.line_of_sight.check`` takes
+        them."""
+        static_pos = np.zeros((len(self.geoms), 3))
+        static_pos[self._static["mask"]] = self._static["pos"]
+        return {
+            "types": self.types.astype(np.int64),
+            "sizes": np.ascontiguousarray(self.sizes, dtype=float),
+            "radii_sq": self.radii_sq.astype(float),
+            "frame_index": self._frame_index.astype(np.int64),
+            "local_pos": np.ascontiguousarray(self._local_pos, dtype=float),
+            "local_mat": np.ascontiguousarray(self._local_mat, dtype=float),
+            "static_pos": static_pos,
+            "static_mat": np.ascontiguousarray(self._static_mat, dtype=float),
+        }
+
     def check(
         self, frames: np.ndarray, origins: np.ndarray, targets: np.ndarray, clearance: float
     ) -> Verdict:
         """Rays from ``origins`` (M, 3) to ``targets`` (M, k, 3) (world, m) with the arm
         at DH ``frames`` (M, n + 1, 4, 4; world, from ``frames``): blocked where a cast
         geom lies on the ray before ``clearance`` m short of the target; unsure where a
-        ray grazes (module doc)."""
+        ray grazes (module doc). In one compiled loop with ``compiled``
+        (``pkm_gym.compiled.line_of_sight``), else ``check_numpy``."""
+        if not self.compiled:
+            return self.check_numpy(frames, origins, targets, clearance)
+        if self._compiled_geoms is None:
+            self._compiled_geoms = self.compiled_geoms
+        blocked, unsure = compiled_sight.check(
+            frames, origins, targets, clearance, self._compiled_geoms, GRAZING
+        )
+        return Verdict(blocked, unsure)
+
+    def check_numpy(
+        self, frames: np.ndarray, origins: np.ndarray, targets: np.ndarray, clearance: float
+    ) -> Verdict:
+        """``check`` in numpy: the reference, and the path without numba."""
         ray = targets - origins[:, None]
         length = np.linalg.norm(ray, axis=-1)
         vec = ray / length[..., None]
