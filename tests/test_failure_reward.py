@@ -80,6 +80,10 @@ def test_compute_reward_charges_the_failure_its_info_names() -> None:
     assert batch[-1] < MAX_EPISODE_STEPS * base.reward_fn.floor
     plain = base.compute_reward(achieved, desired, None)
     assert plain[-1] > MAX_EPISODE_STEPS * base.reward_fn.floor
+    uncharged, _ = failing_episode(failure_reward=0.0)
+    np.testing.assert_array_equal(
+        uncharged.unwrapped.compute_reward(achieved, desired, infos), plain
+    )
 
 
 def test_sb3_arms_report_the_failure_and_her_sees_the_charge() -> None:

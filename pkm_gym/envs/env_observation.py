@@ -75,6 +75,8 @@ class EnvObservation:
         plus ``failure_reward`` where ``info`` (one info dict, or one per transition)
         says the step ended in a failure. Works on batches."""
         reward = self.reward_fn(achieved_goal, desired_goal)
+        if self.failure_reward == 0.0:  # nothing to charge: no need to read the info
+            return reward
         failed = failed_transitions(info, reward.size)
         if not failed.any():
             return reward

@@ -110,4 +110,5 @@ def failed_transitions(info: Any, size: int) -> np.ndarray:
         if isinstance(failure, np.ndarray):
             return np.array([value is not None for value in failure.ravel()], dtype=bool)
         return np.full(size, failure is not None)
-    return np.array([item.get("failure") is not None for item in np.ravel(info)], dtype=bool)
+    items = np.ravel(info)
+    return np.fromiter((item.get("failure") is not None for item in items), bool, len(items))

@@ -420,6 +420,8 @@ class PKMVectorEnv(VectorResets, VectorMeasurement, SyncAttributes, VectorEnv):
         """The single env's ``compute_reward`` on any batch (HER): ``info`` is None, the
         vector env's info, or one info dict per transition."""
         reward = self.reward_fn(achieved_goal, desired_goal)
+        if self.failure_reward == 0.0:  # nothing to charge: no need to read the info
+            return reward
         failed = failed_transitions(info, reward.size)
         if not failed.any():
             return reward
