@@ -120,3 +120,65 @@ def test_no_features_in_view_earn_less_than_the_floor(kind: str, features: list[
     reward_fn = FeatureReward(kind, (640, 480), 4, 1.0)
     achieved, desired = np.array(features[:8]), np.array(features[8:])
     assert reward_fn(achieved, desired) >= reward_fn.floor - 1e-6
+
+
+def test_her_as_the_tables_build_it_charges_a_relabelled_failure() -> None:
+    """With the trainer's HER settings the relabelled reward of a failing transition
+    (its goal replaced by what it achieved) keeps the charge: HER hands compute_reward
+    the stored info (copy_info_dict), without which it sees an empty dict."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import HerReplayBuffer
+
+    from pkm_gym.controllers.learning.hyperparameters import hyperparameters
+    from pkm_gym.envs.vector.sb3_vector import make_sb3_vector_env
+
+    for algo in ("sac", "sbx-sac", "sbx-tqc", "sbx-crossq"):
+        assert hyperparameters(algo)["replay_buffer_kwargs"]["copy_info_dict"] is True, algo
+    venv = make_sb3_vector_env(EYE_IN_HAND, 1, **KWARGS)
+    venv.seed(3)
+    floor = MAX_EPISODE_STEPS * venv.vector.reward_fn.floor
+    relabelled = {}
+    for copy_info_dict in (True, False):
+        buffer = HerReplayBuffer(
+            500,
+            venv.observation_space,
+            venv.action_space,
+            env=venv,
+            n_envs=1,
+            **{
+                **hyperparameters("sbx-sac")["replay_buffer_kwargs"],
+                "copy_info_dict": copy_info_dict,
+            },
+        )
+        obs = venv.reset()
+        for _ in range(MAX_EPISODE_STEPS):
+            venv.step_async(AWAY[None])
+            next_obs, rewards, dones, infos = venv.step_wait()
+            if dones[0]:  # as SB3 stores the last transition of an episode
+                next_obs = {
+                    key: value[None] for key, value in infos[0]["terminal_observation"].items()
+                }
+            buffer.add(obs, next_obs, AWAY[None], rewards, dones, infos)
+            if dones[0]:
+                break
+            obs = next_obs
+        assert infos[0]["failure"] == "left_image" and rewards[0] < floor
+        last = buffer.pos - 1  # the failing transition
+        samples = buffer._get_virtual_samples(np.array([last]), np.array([0]))
+        relabelled[copy_info_dict] = float(samples.rewards[0, 0])
+    # The last transition's only future goal is what it achieved: no error, the charge.
+    assert relabelled[True] == pytest.approx(floor, rel=1e-6)
+    assert relabelled[False] == pytest.approx(0.0, abs=1e-6)
+
+    # A training checkpoint keeps each row's failure, so a resumed run relabels alike.
+    from pkm_gym.controllers.learning.state.sb3_state import _buffer_state, _set_buffer
+
+    buffer.copy_info_dict = True
+    buffer.infos[last, 0] = {"failure": "left_image", "rms_px": 1.0}
+    arrays: dict[str, np.ndarray] = {}
+    record = _buffer_state(buffer, arrays)
+    fresh = HerReplayBuffer(500, venv.observation_space, venv.action_space, env=venv, n_envs=1)
+    fresh.copy_info_dict = True
+    _set_buffer(fresh, record, arrays)
+    kept = [info["failure"] for info in fresh.infos[: last + 1, 0]]
+    assert kept == [None] * last + ["left_image"]

@@ -68,6 +68,13 @@ class Config:
             kwargs["failure_reward"] = 0.0
         return kwargs | ({"error_obs": True} if self.error_obs else {})
 
+    def hyperparameters(self, env_id: str) -> dict[str, Any]:
+        """``hp``; eye-to-hand, where no failure is charged, without HER's copies of the
+        info (the table copies them so that relabelled rewards charge failures)."""
+        if env_id != EYE_TO_HAND or self.utd is None:
+            return self.hp
+        return {**self.hp, "replay_buffer_kwargs": {"copy_info_dict": False}}
+
 
 WIDE = {"policy_kwargs": {"net_arch": [256, 256]}}
 #: The sweep: sbx's SAC with the three rewards, TQC and CrossQ, two update-to-data
@@ -96,8 +103,9 @@ def _train_command(config: Config, env_id: str, n_joints: int, steps: int, seed:
     argv += ["--steps", str(steps), "--num-envs", str(ARMS), "--seed", str(seed)]
     if config.utd is not None:
         argv += ["--utd", str(config.utd)]
-    if config.hp:
-        argv += ["--hp", json.dumps(config.hp)]
+    hp = config.hyperparameters(env_id)
+    if hp:
+        argv += ["--hp", json.dumps(hp)]
     return argv + ["--out", str(out), "--quiet", "--checkpoint-every", str(CHECKPOINT_EVERY)]
 
 

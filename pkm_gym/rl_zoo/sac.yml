@@ -23,6 +23,7 @@ pkm_gym/Puma560EyeToHand-v0: &sac
   replay_buffer_kwargs:                  # zoo-sac
     goal_selection_strategy: future
     n_sampled_goal: 4
+    copy_info_dict: true                 # pkm-gym: relabelled rewards see info["failure"]
   policy_kwargs:                         # zoo-sac
     net_arch: [64, 64]
   # The env's info["is_success"] in the zoo's monitor.csv files.

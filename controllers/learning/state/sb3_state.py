@@ -9,8 +9,9 @@ counters, the last observation (normalised and, for SAC, original) and episode s
 the ``VecNormalize`` statistics and its running returns, the filled rows of the replay
 buffer (HER's episode bookkeeping included), the Python, numpy and torch generators and
 the action space's, and the env's state (``env_state``). Not kept: SB3's logging
-buffers (``ep_info_buffer``, ``ep_success_buffer``) and HER's per-transition info dicts,
-which stay empty unless ``copy_info_dict``, refused here.
+buffers (``ep_info_buffer``, ``ep_success_buffer``) and HER's per-transition info dicts
+but their ``failure`` (with ``copy_info_dict``), the one entry the envs'
+``compute_reward`` reads: a resumed buffer holds ``{"failure": ...}`` for each row.
 """
 
 from __future__ import annotations
@@ -147,9 +148,16 @@ def _group(group: dict[str, Any]) -> dict[str, Any]:
 
 # ----- replay buffer ---------------------------------------------------------------------
 def _buffer_state(buffer: ReplayBuffer, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
-    if getattr(buffer, "copy_info_dict", False):
-        raise ValueError("checkpoints do not keep HER's info dicts: set copy_info_dict=False")
     rows = buffer.buffer_size if buffer.full else buffer.pos
+    record: dict[str, Any] = {"pos": int(buffer.pos), "full": bool(buffer.full), "rows": rows}
+    if getattr(buffer, "copy_info_dict", False):
+        failures = [[info.get("failure") for info in row] for row in buffer.infos[:rows]]
+        names = sorted({name for row in failures for name in row if name is not None})
+        codes = np.zeros((rows, buffer.n_envs), dtype=np.int8)
+        for row, row_failures in enumerate(failures):
+            codes[row] = [0 if name is None else names.index(name) + 1 for name in row_failures]
+        arrays["replay_info_failure"] = codes
+        record["info_failures"] = names
     for name in BUFFER_ROWS + HER_ROWS:
         value = getattr(buffer, name, None)
         if isinstance(value, dict):
@@ -158,7 +166,7 @@ def _buffer_state(buffer: ReplayBuffer, arrays: dict[str, np.ndarray]) -> dict[s
             _put(arrays, f"replay/{name}", value[:rows])
     if hasattr(buffer, "_current_ep_start"):
         _put(arrays, "replay_current_ep_start", buffer._current_ep_start)
-    return {"pos": int(buffer.pos), "full": bool(buffer.full), "rows": int(rows)}
+    return record
 
 
 def _set_buffer(buffer: ReplayBuffer, record: dict[str, Any], arrays: dict[str, np.ndarray]):
@@ -175,7 +183,24 @@ def _set_buffer(buffer: ReplayBuffer, record: dict[str, Any], arrays: dict[str, 
             target[:rows] = source
     if hasattr(buffer, "_current_ep_start"):
         buffer._current_ep_start[:] = arrays["replay_current_ep_start"]
+    if getattr(buffer, "copy_info_dict", False):
+        _set_failures(buffer, record, arrays, rows)
     buffer.pos, buffer.full = int(record["pos"]), bool(record["full"])
+
+
+def _set_failures(
+    buffer: ReplayBuffer, record: dict[str, Any], arrays: dict[str, np.ndarray], rows: int
+) -> None:
+    """HER's info dicts of the first ``rows`` rows, each ``{"failure": name or None}``
+    (ValueError if the checkpoint has none, or codes of another shape or range)."""
+    names = [None, *record.get("info_failures", ())]
+    codes = arrays.get("replay_info_failure")
+    if codes is None or codes.shape != (rows, buffer.n_envs):
+        raise ValueError("the checkpoint keeps no HER failures for this buffer")
+    if codes.min(initial=0) < 0 or codes.max(initial=0) >= len(names):
+        raise ValueError("the checkpoint's HER failure codes name no failure it lists")
+    for row, row_codes in enumerate(codes):
+        buffer.infos[row] = [{"failure": names[code]} for code in row_codes]
 
 
 # ----- normaliser and env ----------------------------------------------------------------
