@@ -182,3 +182,18 @@ def test_her_as_the_tables_build_it_charges_a_relabelled_failure() -> None:
     _set_buffer(fresh, record, arrays)
     kept = [info["failure"] for info in fresh.infos[: last + 1, 0]]
     assert kept == [None] * last + ["left_image"]
+
+
+def test_a_model_runs_whatever_failure_reward_it_was_trained_with(tmp_path) -> None:
+    """The charge changes rewards only, not what a policy sees or does."""
+    import json
+
+    from pkm_gym.controllers.models.training_env import check_training_env
+
+    record = tmp_path / "training.json"
+    record.write_text(
+        json.dumps({"env_id": EYE_IN_HAND, "env_kwargs": {**KWARGS, "failure_reward": 0.0}})
+    )
+    check_training_env(record, gym.make(EYE_IN_HAND, **KWARGS))  # the default charge
+    with pytest.raises(ValueError, match="n_joints"):
+        check_training_env(record, gym.make(EYE_IN_HAND, **{**KWARGS, "n_joints": 3}))

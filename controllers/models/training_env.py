@@ -26,6 +26,7 @@ FREE_OPTIONS = frozenset(
         "start_within_rad",
         "success_px",
         "reward",
+        "failure_reward",
         "terminate_on_success",
         "margin_px",
         "pixel_noise",
