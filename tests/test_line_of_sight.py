@@ -3,15 +3,17 @@ its certain verdicts, and the unsure rays it hands back to mj_ray."""
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
 from pkm_gym.assets import load_model
-from pkm_gym.benchmarks.checks.line_of_sight import CLEARANCE, POINT_SETS, compare_with_mujoco
-from pkm_gym.registry import get_view
-from pkm_gym.robots import ROBOTS, get_robot
-from pkm_gym.sensor import Sensor, tracked_points
+from pkm_gym.benchmarks.checks.line_of_sight import (
+    CLEARANCE,
+    POINT_SETS,
+    compare_with_mujoco,
+    sight_case,
+)
+from pkm_gym.robots import ROBOTS
 from pkm_gym.tasks import line_of_sight, pose, sight_rays, unoccluded, unoccluded_batch
 from pkm_gym.tasks.line_of_sight import SightLines, cast_geoms
 
@@ -24,22 +26,11 @@ def test_certain_verdicts_equal_mj_ray(robot, point_set) -> None:
     assert 0 < row["blocked"] < row["rays"]  # both outcomes occur among the rays
 
 
-def _setup(camera: str):
-    robot, view = get_robot("puma560"), get_view(camera)
-    model = load_model(robot.name)
-    sensor = Sensor(robot, model, view, tracked_points(view, 4), (640, 480))
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    mujoco.mj_camlight(model, data)
-    sensor.fix_camera(data)
-    return robot, model, sensor, data
-
-
 @pytest.mark.parametrize("camera", ["eye_to_hand", "eye_in_hand"])
 def test_unsure_rays_are_decided_by_mj_ray(camera, monkeypatch) -> None:
     # A margin of 5 cm leaves many rays unsure: unoccluded_batch must still give
     # mj_ray's verdict on every configuration.
-    robot, model, sensor, data = _setup(camera)
+    robot, model, sensor, data = sight_case("puma560", camera, 4, "board")
     sight = SightLines(robot, model, sensor.points.hidden_groups)
     q = np.random.default_rng(3).uniform(robot.q_min, robot.q_max, (300, robot.n_joints))
     monkeypatch.setattr(line_of_sight, "GRAZING", 0.05)
@@ -66,18 +57,6 @@ def test_cast_geoms_leave_out_hidden_groups_and_transparent_geoms() -> None:
     assert shown[0] not in cast_geoms(model, (3, 4))
 
 
-def _sight_case(robot_name: str, camera: str, n_points: int, landmarks: str):
-    robot, view = get_robot(robot_name), get_view(camera)
-    model = load_model(robot.name)
-    points = tracked_points(view, n_points, landmarks)
-    sensor = Sensor(robot, model, view, points, (640, 480))
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    mujoco.mj_camlight(model, data)
-    sensor.fix_camera(data)
-    return robot, model, sensor, data
-
-
 DEFAULT_GRAZING = line_of_sight.GRAZING
 
 
@@ -90,7 +69,7 @@ def test_the_compiled_check_gives_the_numpy_verdicts(
     """The same blocked and unsure rays, also with margins wide enough that many rays
     are unsure (every test's unsure branch taken)."""
     pytest.importorskip("numba")
-    robot, model, sensor, data = _sight_case(robot_name, *point_set)
+    robot, model, sensor, data = sight_case(robot_name, *point_set)
     monkeypatch.setattr(line_of_sight, "GRAZING", grazing)
     compiled = SightLines(robot, model, sensor.points.hidden_groups, compiled=True)
     reference = SightLines(robot, model, sensor.points.hidden_groups, compiled=False)

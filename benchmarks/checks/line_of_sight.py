@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from pkm_gym.assets import load_model
+from pkm_gym.kinematics import Robot
 from pkm_gym.registry import get_view
 from pkm_gym.robots import ROBOTS, get_robot
 from pkm_gym.sensor import Sensor, tracked_points
@@ -32,11 +33,12 @@ CLEARANCE = 0.02  # m, as the tasks cast
 POINT_SETS = (("eye_to_hand", 4, "board"), ("eye_in_hand", 4, "board"), ("eye_in_hand", 1, "far"))
 
 
-def compare_with_mujoco(
-    robot_name: str, camera: str, n_points: int, landmarks: str, count: int, seed: int
-) -> dict[str, Any]:
-    """Rays of ``count`` uniform configurations: how many mj_ray finds blocked, how many
-    the numpy test leaves unsure, and its disagreements with mj_ray on the others."""
+def sight_case(
+    robot_name: str, camera: str, n_points: int, landmarks: str
+) -> tuple[Robot, mujoco.MjModel, Sensor, mujoco.MjData]:
+    """The robot, its model, the sensor of ``camera`` tracking ``n_points`` points
+    (``landmarks``, eye-in-hand) in a 640x480 image, and MjData posed at zero with the
+    camera fixed: what each line-of-sight check casts from."""
     robot, view = get_robot(robot_name), get_view(camera)
     model = load_model(robot.name)
     points = tracked_points(view, n_points, landmarks)
@@ -45,6 +47,16 @@ def compare_with_mujoco(
     mujoco.mj_kinematics(model, data)
     mujoco.mj_camlight(model, data)
     sensor.fix_camera(data)
+    return robot, model, sensor, data
+
+
+def compare_with_mujoco(
+    robot_name: str, camera: str, n_points: int, landmarks: str, count: int, seed: int
+) -> dict[str, Any]:
+    """Rays of ``count`` uniform configurations: how many mj_ray finds blocked, how many
+    the numpy test leaves unsure, and its disagreements with mj_ray on the others."""
+    robot, model, sensor, data = sight_case(robot_name, camera, n_points, landmarks)
+    points = sensor.points
     sight = SightLines(robot, model, points.hidden_groups)
     q = np.random.default_rng(seed).uniform(robot.q_min, robot.q_max, (count, robot.n_joints))
     origins = np.empty((count, 3))

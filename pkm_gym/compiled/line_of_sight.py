@@ -260,7 +260,7 @@ def check(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(blocked, unsure), each (M, k) bool, of the rays from ``origins`` (M, 3) to
     ``targets`` (M, k, 3) (world, m) with the arm at DH ``frames`` (M, n + 1, 4, 4);
-    ``geoms``: the cast geoms' constants (``SightLines.compiled_geoms``); ``grazing``:
+    ``geoms``: the cast geoms' constants (``SightLines._compiled_constants``); ``grazing``:
     the margin of every test of a hit (m, or m^2). RuntimeError without numba."""
     if numba is None:
         raise RuntimeError('the compiled line of sight needs numba: pip install "pkm-gym[fast]"')

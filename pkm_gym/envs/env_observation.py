@@ -12,7 +12,7 @@ import numpy as np
 
 from pkm_gym.envs.options import EnvOptions
 from pkm_gym.envs.pose_error import PoseFrame
-from pkm_gym.envs.reward import FeatureReward, failed_transitions
+from pkm_gym.envs.reward import FeatureReward, charge_failures
 from pkm_gym.envs.spaces import error_observation
 
 
@@ -75,14 +75,7 @@ class EnvObservation:
         plus ``failure_reward`` where ``info`` (one info dict, or one per transition)
         says the step ended in a failure. Works on batches."""
         reward = self.reward_fn(achieved_goal, desired_goal)
-        if self.failure_reward == 0.0:  # nothing to charge: no need to read the info
-            return reward
-        failed = failed_transitions(info, reward.size)
-        if not failed.any():
-            return reward
-        return (reward + np.where(failed.reshape(reward.shape), self.failure_reward, 0.0)).astype(
-            reward.dtype
-        )
+        return charge_failures(reward, info, self.failure_reward)
 
     def _set_features(self, features: list[float], visible: np.ndarray) -> None:
         self.features_px = np.array(features)

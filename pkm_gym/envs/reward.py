@@ -112,3 +112,15 @@ def failed_transitions(info: Any, size: int) -> np.ndarray:
         return np.full(size, failure is not None)
     items = np.ravel(info)
     return np.fromiter((item.get("failure") is not None for item in items), bool, len(items))
+
+
+def charge_failures(reward: np.ndarray, info: Any, charge: float) -> np.ndarray:
+    """``reward`` (``compute_reward``'s batch) plus ``charge`` where ``info`` says the
+    transition ended in a failure (``failed_transitions``), in ``reward``'s dtype; the
+    info is not read when the charge is 0."""
+    if charge == 0.0:
+        return reward
+    failed = failed_transitions(info, reward.size)
+    if not failed.any():
+        return reward
+    return (reward + np.where(failed.reshape(reward.shape), charge, 0.0)).astype(reward.dtype)

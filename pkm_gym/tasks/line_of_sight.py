@@ -207,7 +207,7 @@ class SightLines:
     ) -> None:
         if compiled and not compiled_sight.available():
             raise RuntimeError('compiled=True needs numba: pip install "pkm-gym[fast]"')
-        self.compiled = compiled_sight.available() if compiled is None else compiled
+        compiled = compiled_sight.available() if compiled is None else compiled
         self.robot, self.model = robot, model
         geoms = cast_geoms(model, hidden_groups)
         for geom in geoms:
@@ -233,7 +233,7 @@ class SightLines:
             for frame in np.unique(self._frame_index[self._frame_index >= 0])
         ]
         self._plane = self.types == PLANE
-        self._compiled_geoms: dict[str, np.ndarray] | None = None
+        self._compiled_geoms = self._compiled_constants() if compiled else None
 
     def _frame_of_each_geom(self, geoms: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """The DH frame (0..n) of each geom's body, -1 for the scene's static bodies, and
@@ -290,8 +290,7 @@ class SightLines:
         out[~moving] = self._static_mat[geoms[~moving]]
         return out
 
-    @property
-    def compiled_geoms(self) -> dict[str, np.ndarray]:
+    def _compiled_constants(self) -> dict[str, np.ndarray]:
         """The cast geoms' constants as ``pkm_gym.compiled.line_of_sight.check`` takes
         them."""
         static_pos = np.zeros((len(self.geoms), 3))
@@ -315,10 +314,8 @@ class SightLines:
         geom lies on the ray before ``clearance`` m short of the target; unsure where a
         ray grazes (module doc). In one compiled loop with ``compiled``
         (``pkm_gym.compiled.line_of_sight``), else ``check_numpy``."""
-        if not self.compiled:
-            return self.check_numpy(frames, origins, targets, clearance)
         if self._compiled_geoms is None:
-            self._compiled_geoms = self.compiled_geoms
+            return self.check_numpy(frames, origins, targets, clearance)
         blocked, unsure = compiled_sight.check(
             frames, origins, targets, clearance, self._compiled_geoms, GRAZING
         )

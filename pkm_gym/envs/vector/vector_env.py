@@ -77,7 +77,7 @@ from pkm_gym.envs.options import (
     reset_options,
 )
 from pkm_gym.envs.pose_error import chain_pose, pose_error_between
-from pkm_gym.envs.reward import FeatureReward, failed_transitions
+from pkm_gym.envs.reward import FeatureReward, charge_failures
 from pkm_gym.envs.spaces import env_spaces, error_observation, joint_normaliser
 from pkm_gym.envs.vector.arguments import (
     as_autoreset_mode,
@@ -420,13 +420,7 @@ class PKMVectorEnv(VectorResets, VectorMeasurement, SyncAttributes, VectorEnv):
         """The single env's ``compute_reward`` on any batch (HER): ``info`` is None, the
         vector env's info, or one info dict per transition."""
         reward = self.reward_fn(achieved_goal, desired_goal)
-        if self.failure_reward == 0.0:  # nothing to charge: no need to read the info
-            return reward
-        failed = failed_transitions(info, reward.size)
-        if not failed.any():
-            return reward
-        penalty = np.where(failed.reshape(reward.shape), self.failure_reward, 0.0)
-        return (reward + penalty).astype(reward.dtype)
+        return charge_failures(reward, info, self.failure_reward)
 
 
 def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
