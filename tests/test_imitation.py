@@ -24,6 +24,7 @@ from pkm_gym.controllers.learning.imitation import (  # noqa: E402
     DaggerConfig,
     _vector,
     collect,
+    collecting_kwargs,
     imitate,
 )
 
@@ -31,9 +32,9 @@ ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
 KWARGS = {"n_joints": 3, "start_within_rad": 1.0, "error_obs": True}
 
 
-def _experts(arms: int) -> list[controllers.Controller]:
+def _experts(arms: int, name: str = "pkm") -> list[controllers.Controller]:
     single = gym.make(ENV_ID, **KWARGS)
-    return [controllers.make("pkm", single) for _ in range(arms)]
+    return [controllers.make(name, single) for _ in range(arms)]
 
 
 def _still_student(vector: gym.vector.VectorEnv) -> ActorCriticPolicy:
@@ -62,6 +63,24 @@ def test_the_expert_acts_at_beta_one_and_only_servo_steps_are_labelled() -> None
 def _repeats(states: np.ndarray) -> float:
     """Fraction of consecutive labelled states that are exactly the one before."""
     return float(np.mean(np.all(states[1:] == states[:-1], axis=1)))
+
+
+def test_the_oracle_expert_collects_with_privileged_info_and_labels_every_step() -> None:
+    experts = _experts(4, "ibvs-exact")
+    kwargs = collecting_kwargs(KWARGS, experts[0])
+    assert kwargs == {**KWARGS, "terminate_on_success": False, "privileged_info": True}
+    assert collecting_kwargs(KWARGS, _experts(1)[0]) == {**KWARGS, "terminate_on_success": False}
+    vector = _vector(ENV_ID, kwargs, 4, 30)
+    obs, labels, steps = collect(vector, experts, None, 1.0, np.random.default_rng(0), 3)
+    # The exact Gauss-Newton step never explores: every step is a labelled servo step.
+    assert len(labels) == steps == 4 * 30
+    # It drove each arm to its goal: the error (obs, asinh of px; the arms' states
+    # interleave step by step) fell from start to end.
+    error_px = np.abs(np.sinh(obs["error"])).max(axis=1).reshape(30, 4)
+    assert np.all(error_px[-1] < 0.1 * error_px[0])
+    without = _vector(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 5)
+    with pytest.raises(ValueError, match="privileged_info=True"):
+        collect(without, _experts(1, "ibvs-exact"), None, 1.0, np.random.default_rng(0), 3)
 
 
 def test_at_beta_zero_the_student_acts_and_the_expert_watches() -> None:

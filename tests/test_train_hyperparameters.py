@@ -51,6 +51,8 @@ def test_the_cli_refuses_bad_hyperparameters_in_one_line(tmp_path, capsys) -> No
         (["--algo", "sac", "--utd", "0"], "must be a finite number > 0"),
         (["--algo", "ppo", "--utd", "1"], "not 'ppo'"),
         (["--algo", "dagger", "--hp", "{}"], "not --algo dagger"),
+        (["--algo", "sac", "--expert", "ibvs-exact"], "not --algo sac"),
+        (["--algo", "dagger", "--expert", "ibvs-exactt"], "unknown controller 'ibvs-exactt'"),
         (["--algo", "sac", "--num-envs", "4", "--utd", "0.1"], "must be a whole number"),
     ]
     for extra, words in cases:

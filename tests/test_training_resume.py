@@ -182,8 +182,9 @@ def test_the_cli_refuses_options_that_contradict_the_checkpoint(tmp_path, capsys
         (["--num-envs", "2"], "--num-envs 2"),
         (["--out", str(tmp_path / "other")], "leave out --out"),
         (["--force"], "leave out --force"),
-        (["--hp", '{"batch_size": 64}'], "leave out --hp and --utd"),
-        (["--utd", "2"], "leave out --hp and --utd"),
+        (["--hp", '{"batch_size": 64}'], "leave out --hp, --utd and --expert"),
+        (["--utd", "2"], "leave out --hp, --utd and --expert"),
+        (["--expert", "ibvs-exact"], "leave out --hp, --utd and --expert"),
     ]
     for extra, words in cases:
         assert words in _cli_error(["train", "--resume", folder, "--quiet", *extra], capsys)

@@ -3,10 +3,11 @@ stable-baselines3 policy, so that the student saves in the safe format (``policy
 and loads as ``sb3:FOLDER``.
 
 The expert is a controller spec (default ``pkm``, which reads no privileged information,
-so the student is calibration-free too). Data come from the native vector env: one
-expert instance per arm observes every (obs, info) of the arm's episode, whoever acts,
-and its proposal for that obs is the label. How the stateful expert stays consistent
-while the student drives:
+so the student is calibration-free too; ``ibvs-exact``, the exact Gauss-Newton step read
+from the simulator, teaches the upper bound of what imitation can reach). Data come
+from the native vector env: one expert instance per arm observes every (obs, info) of
+the arm's episode, whoever acts, and its proposal for that obs is the label. How the
+stateful expert stays consistent while the student drives:
 
 * its Kalman filter updates from the joint displacement read from the observation's
   encoders, so it tracks the motion actually made, the student's included;
@@ -97,6 +98,14 @@ def _vector(
         max_episode_steps=horizon,
         **env_kwargs,
     )
+
+
+def collecting_kwargs(env_kwargs: dict[str, Any], expert: Controller) -> dict[str, Any]:
+    """The options of the env DAgger collects on: ``env_kwargs`` without termination on
+    success, and with the privileged info an oracle expert (``ibvs-exact``) reads; the
+    student sees the same observations either way (the info is not observed)."""
+    kwargs = {**env_kwargs, "terminate_on_success": False}
+    return (kwargs | {"privileged_info": True}) if expert.privileged else kwargs
 
 
 def student_actions(policy: ActorCriticPolicy, obs: dict[str, np.ndarray]) -> np.ndarray:
@@ -310,12 +319,12 @@ def _session(
     rng = np.random.default_rng(seed)
     out_dir.mkdir(parents=True, exist_ok=True)
     single = gym.make(env_id, **env_kwargs)
+    experts = [make(config.expert, single) for _ in range(config.arms)]
     collecting = _vector(
-        env_id, {**env_kwargs, "terminate_on_success": False}, config.arms, config.horizon
+        env_id, collecting_kwargs(env_kwargs, experts[0]), config.arms, config.horizon
     )
     scoring = _vector(env_id, env_kwargs, EVAL_TASKS, MAX_EPISODE_STEPS)
     model = student_model(single, config, seed)
-    experts = [make(config.expert, single) for _ in range(config.arms)]
     progress, saved_at, earlier = Progress(), None, []
     if checkpoint is not None:
         keys = list(collecting.single_observation_space.spaces)

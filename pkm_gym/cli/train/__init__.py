@@ -60,6 +60,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="with --algo bc: clone the expert's steps of this Minari dataset (pkm-gym "
         "dataset; under MINARI_DATASETS_PATH) instead of collecting them",
     )
+    train.add_argument(
+        "--expert",
+        metavar="SPEC",
+        help="with --algo dagger or bc: the controller to imitate (default pkm; ibvs-exact, "
+        "which reads the simulator's exact Jacobian, teaches imitation's upper bound)",
+    )
     train.add_argument("--out", type=output_folder, help="output folder")
     train.add_argument(
         "--resume",
@@ -151,6 +157,8 @@ def _train_locked(args: argparse.Namespace, suite: Suite) -> int:
     """``train`` once its folder is held: the algorithm's trainer."""
     if args.algo in ("dagger", "bc", "jacobian") and (args.hp is not None or args.utd is not None):
         raise ValueError(f"--hp and --utd go with sac, ppo and sbx-*, not --algo {args.algo}")
+    if args.expert is not None and args.algo not in ("dagger", "bc"):
+        raise ValueError(f"--expert goes with --algo dagger or bc, not --algo {args.algo}")
     if args.algo in ("dagger", "bc"):
         return start_imitation(args, suite.env_id, suite.env_kwargs)
     if args.algo == "jacobian":
@@ -190,7 +198,7 @@ def _train_from_dataset(args: argparse.Namespace) -> int:
         )
     options = {"--env": args.env, "--env-kwargs": args.env_kwargs, "--num-envs": args.num_envs}
     options |= {"--resume": args.resume, "--max-wall-s": args.max_wall_s}
-    options |= {"--hp": args.hp, "--utd": args.utd}
+    options |= {"--hp": args.hp, "--utd": args.utd, "--expert": args.expert}
     given = [option for option, value in options.items() if value not in (None, "")]
     if given:
         raise ValueError(f"{given[0]} does not go with --dataset: the dataset names its env")

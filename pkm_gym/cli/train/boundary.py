@@ -11,14 +11,15 @@ from pkm_gym.cli.train.shared import boundary_run_done, command_line
 
 
 def start_imitation(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
-    """DAgger (or BC: beta 1 throughout) from pkm, ``--steps`` env steps of collection."""
+    """DAgger (or BC: beta 1 throughout) from ``--expert`` (default pkm), ``--steps`` env
+    steps of collection."""
     from pkm_gym.controllers.learning.imitation import DaggerConfig, imitate
 
     arms = args.num_envs if args.num_envs > 1 else DaggerConfig.arms
     iterations = max(1, args.steps // (arms * DaggerConfig.horizon))
-    config = DaggerConfig(
-        iterations=iterations, arms=arms, beta_decay=1.0 if args.algo == "bc" else 0.5
-    )
+    beta_decay = 1.0 if args.algo == "bc" else 0.5
+    expert = DaggerConfig.expert if args.expert is None else args.expert
+    config = DaggerConfig(iterations=iterations, arms=arms, beta_decay=beta_decay, expert=expert)
     record = imitate(
         env_id,
         env_kwargs,

@@ -31,9 +31,10 @@ def resume_training(args: argparse.Namespace) -> int:
         raise ValueError("--resume continues the run in its own folder: leave out --out")
     if args.force:
         raise ValueError("--resume keeps the run it continues: leave out --force")
-    if args.hp is not None or args.utd is not None:
+    if args.hp is not None or args.utd is not None or args.expert is not None:
         raise ValueError(
-            "--resume trains with the run's own hyperparameters: leave out --hp and --utd"
+            "--resume trains with the run's own hyperparameters and expert: leave out "
+            "--hp, --utd and --expert"
         )
     if not folder.is_dir():
         raise ValueError(f"--resume {folder}: no such folder")
