@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import io
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +64,8 @@ CURVE_COLUMNS = (
     "final_at_1px",
     "final_at_5px",
     "median_final_px",
+    "fresh_loss_goal",
+    "fresh_loss_off",
 )
 #: Arms (fixed tasks) of the evaluation after each iteration, and their seed.
 EVAL_TASKS, EVAL_SEED = 100, 10_000
@@ -82,6 +84,59 @@ class DaggerConfig:
     learning_rate: float = 1e-3  # Adam
     net_arch: tuple[int, ...] = (256, 256)
     expert: str = "pkm"
+    #: Loss weight of the labelled states at the goal (RMS error <= ``goal_px``) against
+    #: 1 for the rest: below 1 down-weights the holds that fill most of the data.
+    goal_weight: float = 1.0
+    goal_px: float = 1.0
+    #: A refit draws at least this many passes over the data so far (its minibatches
+    #: grow with the data), and at least ``gradient_steps``; 0: ``gradient_steps`` only.
+    refit_epochs: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("iterations", "arms", "horizon", "gradient_steps", "batch_size"):
+            _check_setting(name, getattr(self, name), whole=True, least=1)
+        for name in ("learning_rate", "goal_weight"):
+            _check_setting(name, getattr(self, name), above=0)
+        for name in ("beta_decay", "goal_px", "refit_epochs"):
+            _check_setting(name, getattr(self, name), least=0)
+        if self.beta_decay > 1:
+            raise ValueError(f"DAgger's beta_decay must be at most 1, not {self.beta_decay!r}")
+        if not self.net_arch:
+            raise ValueError("DAgger's net_arch must name at least one layer")
+        for width in self.net_arch:
+            _check_setting("net_arch", width, whole=True, least=1)
+
+    def refit_steps(self, labelled: int) -> int:
+        """Minibatches of the refit on ``labelled`` states."""
+        passes = int(np.ceil(self.refit_epochs * labelled / self.batch_size))
+        return max(self.gradient_steps, passes)
+
+    def weights(self, errors_px: np.ndarray) -> np.ndarray | None:
+        """The loss weights of states with these RMS errors (px; NaN, unknown: off the
+        goal), or None where every weight is 1."""
+        if self.goal_weight == 1.0:
+            return None
+        at_goal = np.asarray(errors_px) <= self.goal_px
+        return np.where(at_goal, self.goal_weight, 1.0).astype(np.float32)
+
+
+def _check_setting(
+    name: str,
+    value: Any,
+    whole: bool = False,
+    least: float | None = None,
+    above: float | None = None,
+) -> None:
+    """ValueError unless ``value`` is a finite number (a whole one if ``whole``), at
+    least ``least`` and above ``above`` where given."""
+    kinds = int if whole else int | float
+    if isinstance(value, bool) or not isinstance(value, kinds) or not np.isfinite(value):
+        raise ValueError(
+            f"DAgger's {name} must be a {'whole' if whole else 'finite'} number, not {value!r}"
+        )
+    if (least is not None and value < least) or (above is not None and value <= above):
+        bound = f">= {least}" if least is not None else f"> {above}"
+        raise ValueError(f"DAgger's {name} must be {bound}, not {value!r}")
 
 
 def _arm(batch: dict[str, np.ndarray], i: int) -> dict[str, np.ndarray]:
@@ -121,16 +176,18 @@ def collect(
     beta: float,
     rng: np.random.Generator,
     seed: int,
-) -> tuple[dict[str, np.ndarray], np.ndarray, int]:
+) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, int]:
     """One episode per arm (to the vector env's step limit or a failure) with the DAgger
     mixture (module doc): the labelled observations (Dict of (M, ...)), their expert
-    actions (M, n) and the env steps taken."""
+    actions (M, n), their RMS image errors (M,) (px, the info's ``rms_px``) and the env
+    steps taken."""
     obs, info = vector.reset(seed=seed)
     active = np.ones(vector.num_envs, dtype=bool)
     for i, expert in enumerate(experts):
         expert.reset(_arm(obs, i), _arm(info, i))
     observations: list[dict[str, np.ndarray]] = []
     labels: list[np.ndarray] = []
+    errors: list[float] = []
     steps = 0
     while active.any():
         student = student_actions(policy, obs) if policy is not None else None
@@ -141,13 +198,15 @@ def collect(
             if experts[i].phase == "servo":
                 observations.append(_arm(obs, i))
                 labels.append(label)
+                errors.append(float(info["rms_px"][i]))
                 if student is not None and rng.random() >= beta:
                     actions[i] = student[i]
         obs, _, terminated, truncated, info = vector.step(actions)
         steps += int(active.sum())
         active &= ~(terminated | truncated)
     stacked = {key: np.stack([o[key] for o in observations]) for key in observations[0]}
-    return stacked, np.array(labels, dtype=np.float32), steps
+    labelled = np.array(labels, dtype=np.float32)
+    return stacked, labelled, np.array(errors, dtype=np.float32), steps
 
 
 def fit(
@@ -156,25 +215,49 @@ def fit(
     labels: np.ndarray,
     config: DaggerConfig,
     generator: torch.Generator,
+    weights: np.ndarray | None = None,
 ) -> float:
-    """Fit ``policy``'s deterministic action to ``labels`` (mean squared error, Adam,
-    ``config.gradient_steps`` minibatches drawn uniformly, so a refit costs the same
-    however much data there is); returns the mean loss of the last 100 minibatches."""
+    """Fit ``policy``'s deterministic action to ``labels`` (mean squared error, each
+    state's weighted by ``weights`` where given, Adam, ``config.gradient_steps``
+    minibatches drawn uniformly); returns the mean loss of the last 100 minibatches."""
     inputs = {key: torch.as_tensor(value) for key, value in observations.items()}
     targets = torch.as_tensor(labels)
+    weighting = None if weights is None else torch.as_tensor(weights)
     optimiser = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
     policy.set_training_mode(True)
     losses = []
     for _ in range(config.gradient_steps):
         index = torch.randint(len(targets), (config.batch_size,), generator=generator)
         actions = policy.get_distribution({k: v[index] for k, v in inputs.items()}).mode()
-        loss = torch.mean((actions - targets[index]) ** 2)
+        squared = (actions - targets[index]) ** 2
+        if weighting is None:
+            loss = torch.mean(squared)
+        else:
+            w = weighting[index]
+            loss = torch.sum(squared.mean(dim=1) * w) / torch.sum(w)
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
         losses.append(float(loss.detach()))
     policy.set_training_mode(False)
     return float(np.mean(losses[-100:]))
+
+
+def fresh_losses(
+    policy: ActorCriticPolicy,
+    observations: dict[str, np.ndarray],
+    labels: np.ndarray,
+    errors_px: np.ndarray,
+    goal_px: float,
+) -> tuple[float | None, float | None]:
+    """The student's mean squared error on states it has not been fitted to (a newly
+    collected batch), at the goal (RMS error <= ``goal_px``) and off it; None where the
+    batch holds no such state."""
+    mse = np.mean((student_actions(policy, observations) - labels) ** 2, axis=1)
+    at_goal = errors_px <= goal_px
+    return tuple(
+        round(float(mse[part].mean()), 6) if part.any() else None for part in (at_goal, ~at_goal)
+    )
 
 
 def evaluate(policy: ActorCriticPolicy, vector: gym.vector.VectorEnv) -> np.ndarray:
@@ -203,8 +286,10 @@ def _curve_png(
     figure = Figure(figsize=(6.4, 4.0), dpi=100, layout="constrained")
     FigureCanvasAgg(figure)
     axis = figure.subplots()
-    table = np.array(rows, dtype=float).reshape(-1, len(columns))
-    at_5, at_1 = columns.index("final_at_5px"), columns.index("final_at_1px")
+    kept = [columns[0], "final_at_5px", "final_at_1px"]
+    table = np.array([[row[columns.index(c)] for c in kept] for row in rows], dtype=float)
+    table = table.reshape(-1, 3)
+    at_5, at_1 = 1, 2
     axis.plot(table[:, 0], table[:, at_5], "o-", color="C0", label="final error <= 5 px")
     axis.plot(table[:, 0], table[:, at_1], "s-", color="C2", label="final error <= 1 px")
     axis.set_ylim(-0.02, 1.02)
@@ -387,9 +472,10 @@ def _iterate(
     iteration = progress.iterations_done
     beta = config.beta_decay**iteration
     student = model.policy if iteration > 0 else None
-    batch, batch_labels, steps = collect(
+    batch, batch_labels, batch_errors, steps = collect(
         collecting, experts, student, beta, rng, seed * 1000 + iteration
     )
+    fresh = fresh_losses(model.policy, batch, batch_labels, batch_errors, config.goal_px)
     progress.env_steps += steps
     progress.data = {
         key: np.concatenate([progress.data[key], value]) if progress.data else value
@@ -398,10 +484,13 @@ def _iterate(
     progress.labels = (
         np.concatenate([progress.labels, batch_labels]) if len(progress.labels) else batch_labels
     )
-    loss = fit(model.policy, progress.data, progress.labels, config, generator)
-    scores = score_row(model.policy, scoring)
+    progress.errors_px = np.concatenate([progress.errors_px, batch_errors])
     labelled = len(progress.labels)
-    progress.rows.append((progress.env_steps, labelled, round(beta, 6), *scores))
+    refit = replace(config, gradient_steps=config.refit_steps(labelled))
+    weights = config.weights(progress.errors_px)
+    loss = fit(model.policy, progress.data, progress.labels, refit, generator, weights)
+    scores = score_row(model.policy, scoring)
+    progress.rows.append((progress.env_steps, labelled, round(beta, 6), *scores, *fresh))
     progress.iterations_done += 1
     print(f"iteration {iteration}: {progress.rows[-1]}, loss {loss:.3g}", flush=True)
 

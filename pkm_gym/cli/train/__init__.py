@@ -114,7 +114,8 @@ def _add_run_arguments(train: argparse.ArgumentParser) -> None:
         default=None,
         metavar="JSON",
         help="sac, ppo, sbx-*: hyperparameters replacing the table's in rl_hyperparams.toml, "
-        "as a JSON object (tables merged key by key), e.g. '{\"learning_rate\": 3e-4}'",
+        "as a JSON object (tables merged key by key), e.g. '{\"learning_rate\": 3e-4}'; "
+        'dagger, bc: DaggerConfig\'s settings, e.g. \'{"goal_weight": 0.1, "refit_epochs": 4}\'',
     )
     train.add_argument(
         "--utd",
@@ -155,8 +156,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _train_locked(args: argparse.Namespace, suite: Suite) -> int:
     """``train`` once its folder is held: the algorithm's trainer."""
-    if args.algo in ("dagger", "bc", "jacobian") and (args.hp is not None or args.utd is not None):
-        raise ValueError(f"--hp and --utd go with sac, ppo and sbx-*, not --algo {args.algo}")
+    if args.algo == "jacobian" and (args.hp is not None or args.utd is not None):
+        raise ValueError("--hp and --utd go with sac, ppo and sbx-* (--hp also dagger, bc)")
+    if args.algo in ("dagger", "bc") and args.utd is not None:
+        raise ValueError(f"--utd goes with sac, ppo and sbx-*, not --algo {args.algo}")
     if args.expert is not None and args.algo not in ("dagger", "bc"):
         raise ValueError(f"--expert goes with --algo dagger or bc, not --algo {args.algo}")
     if args.algo in ("dagger", "bc"):
