@@ -23,13 +23,13 @@ from pkm_gym import controllers  # noqa: E402
 from pkm_gym.controllers.learning.imitation import (  # noqa: E402
     CURVE_COLUMNS,
     DaggerConfig,
-    _vector,
     collect,
     collecting_kwargs,
     fit,
     fresh_losses,
     imitate,
     student_actions,
+    vector_env,
 )
 
 ENV_ID = "pkm_gym/Puma560EyeToHand-v0"
@@ -53,7 +53,7 @@ def _still_student(vector: gym.vector.VectorEnv) -> ActorCriticPolicy:
 
 
 def test_the_expert_acts_at_beta_one_and_only_servo_steps_are_labelled() -> None:
-    vector = _vector(ENV_ID, {**KWARGS, "terminate_on_success": False}, 4, 30)
+    vector = vector_env(ENV_ID, {**KWARGS, "terminate_on_success": False}, 4, 30)
     obs, labels, errors, steps = collect(
         vector, _experts(4), None, 1.0, np.random.default_rng(0), 3
     )
@@ -76,7 +76,7 @@ def test_the_oracle_expert_collects_with_privileged_info_and_labels_every_step()
     kwargs = collecting_kwargs(KWARGS, experts[0])
     assert kwargs == {**KWARGS, "terminate_on_success": False, "privileged_info": True}
     assert collecting_kwargs(KWARGS, _experts(1)[0]) == {**KWARGS, "terminate_on_success": False}
-    vector = _vector(ENV_ID, kwargs, 4, 30)
+    vector = vector_env(ENV_ID, kwargs, 4, 30)
     obs, labels, errors, steps = collect(vector, experts, None, 1.0, np.random.default_rng(0), 3)
     # The exact Gauss-Newton step never explores: every step is a labelled servo step.
     assert len(labels) == steps == 4 * 30
@@ -89,13 +89,13 @@ def test_the_oracle_expert_collects_with_privileged_info_and_labels_every_step()
     per_point = np.sinh(obs["error"]).reshape(len(labels), -1, 2)
     rms = np.sqrt(np.mean(np.sum(per_point**2, axis=2), axis=1))
     np.testing.assert_allclose(errors, rms, rtol=1e-3, atol=1e-3)
-    without = _vector(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 5)
+    without = vector_env(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 5)
     with pytest.raises(ValueError, match="privileged_info=True"):
         collect(without, _experts(1, "ibvs-exact"), None, 1.0, np.random.default_rng(0), 3)
 
 
 def test_at_beta_zero_the_student_acts_and_the_expert_watches() -> None:
-    vector = _vector(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 25)
+    vector = vector_env(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 25)
     student = _still_student(vector)
     obs, labels, _, _ = collect(vector, _experts(1), student, 0.0, np.random.default_rng(0), 3)
     # The still student holds the arm in servo steps (only the expert's exploring and
@@ -130,7 +130,7 @@ def test_the_learners_env_options_log_reward_and_error_observation() -> None:
     np.testing.assert_allclose(np.sinh(obs["error"]), error_px, rtol=1e-4, atol=1e-3)
     obs, reward, *_, info = env.step(np.zeros(3))
     assert reward == pytest.approx(-np.log1p(info["rms_px"]) / np.log(101.0), rel=1e-5)
-    vector = _vector(ENV_ID, KWARGS, 2, 10)
+    vector = vector_env(ENV_ID, KWARGS, 2, 10)
     batch, _ = vector.reset(seed=0)
     assert batch["error"].shape == (2, 8) and vector.single_observation_space["error"].shape == (8,)
     assert "error" not in gym.make(ENV_ID, n_joints=3).observation_space.spaces
@@ -157,7 +157,7 @@ def test_the_refit_grows_with_the_data_and_weighs_the_goal_as_told() -> None:
 
 
 def _data(n: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    vector = _vector(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 5)
+    vector = vector_env(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 5)
     space = vector.single_observation_space
     rng = np.random.default_rng(0)
     obs = {key: rng.uniform(-1, 1, (n, *s.shape)).astype(np.float32) for key, s in space.items()}
@@ -165,7 +165,7 @@ def _data(n: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
 
 
 def test_the_weighted_fit_is_the_plain_one_at_unit_weights_and_follows_its_weights() -> None:
-    vector = _vector(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 5)
+    vector = vector_env(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 5)
     obs, labels = _data(64)
     config = DaggerConfig(gradient_steps=60, batch_size=16)
     students = []
@@ -186,7 +186,7 @@ def test_the_weighted_fit_is_the_plain_one_at_unit_weights_and_follows_its_weigh
 
 
 def test_fresh_losses_split_at_the_goal() -> None:
-    vector = _vector(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 5)
+    vector = vector_env(ENV_ID, {**KWARGS, "terminate_on_success": False}, 1, 5)
     obs, labels = _data(4)
     student = _still_student(vector)  # acts 0: the loss is the labels' mean square
     errors = np.array([0.5, 3.0, 4.0, 1.0], dtype=np.float32)

@@ -143,9 +143,10 @@ def _arm(batch: dict[str, np.ndarray], i: int) -> dict[str, np.ndarray]:
     return {key: value[i] for key, value in batch.items()}
 
 
-def _vector(
+def vector_env(
     env_id: str, env_kwargs: dict[str, Any], arms: int, horizon: int
 ) -> gym.vector.VectorEnv:
+    """The native vector env of ``arms`` arms of ``env_id``, episodes of ``horizon`` steps."""
     return gym.make_vec(
         env_id,
         num_envs=arms,
@@ -273,7 +274,7 @@ def evaluate(policy: ActorCriticPolicy, vector: gym.vector.VectorEnv) -> np.ndar
     return final
 
 
-def _curve_png(
+def curve_png(
     rows: list[tuple],
     title: str,
     columns: tuple[str, ...] = CURVE_COLUMNS,
@@ -405,10 +406,10 @@ def _session(
     out_dir.mkdir(parents=True, exist_ok=True)
     single = gym.make(env_id, **env_kwargs)
     experts = [make(config.expert, single) for _ in range(config.arms)]
-    collecting = _vector(
+    collecting = vector_env(
         env_id, collecting_kwargs(env_kwargs, experts[0]), config.arms, config.horizon
     )
-    scoring = _vector(env_id, env_kwargs, EVAL_TASKS, MAX_EPISODE_STEPS)
+    scoring = vector_env(env_id, env_kwargs, EVAL_TASKS, MAX_EPISODE_STEPS)
     model = student_model(single, config, seed)
     progress, saved_at, earlier = Progress(), None, []
     if checkpoint is not None:
@@ -512,7 +513,7 @@ def _write_outputs(
     save_policy(model, None, out_dir)
     write_bytes_atomic(out_dir / "learning_curve.csv", curve_csv(CURVE_COLUMNS, rows))
     title = f"{algo} from {config.expert}: {env_id} {env_kwargs}"
-    write_bytes_atomic(out_dir / "learning_curve.png", _curve_png(rows, title))
+    write_bytes_atomic(out_dir / "learning_curve.png", curve_png(rows, title))
     sessions = session.sessions(**_figures(progress))
     record = {
         "algo": algo,

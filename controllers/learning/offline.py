@@ -36,11 +36,11 @@ from .imitation import (
     EVAL_SEED,
     EVAL_TASKS,
     DaggerConfig,
-    _curve_png,
-    _vector,
+    curve_png,
     fit,
     score_row,
     student_model,
+    vector_env,
 )
 from .learning_curves import curve_csv
 
@@ -140,7 +140,7 @@ def clone_dataset(
             dataset, single.unwrapped.reward_fn.scale
         )
         _refuse_evaluation_tasks(name, seeds)
-        scoring = _vector(env_id, env_kwargs, EVAL_TASKS, MAX_EPISODE_STEPS)
+        scoring = vector_env(env_id, env_kwargs, EVAL_TASKS, MAX_EPISODE_STEPS)
         model = student_model(single, config, seed)
         start = time.perf_counter()
         rows = _refits(model, observations, labels, config, total, scoring, generator)
@@ -151,7 +151,7 @@ def clone_dataset(
     save_policy(model, None, out_dir)
     write_bytes_atomic(out_dir / "learning_curve.csv", curve_csv(CURVE_COLUMNS, rows))
     title = f"bc from the dataset {name} ({made['controller']}): {env_id} {env_kwargs}"
-    png = _curve_png(rows, title, CURVE_COLUMNS, f"minibatches of {config.batch_size}")
+    png = curve_png(rows, title, CURVE_COLUMNS, f"minibatches of {config.batch_size}")
     write_bytes_atomic(out_dir / "learning_curve.png", png)
     record = {
         "algo": "bc",
