@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import io
 import json
+import textwrap
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -298,7 +299,7 @@ def curve_png(
     axis.set_ylabel(f"fraction of {EVAL_TASKS} fixed tasks")
     axis.grid(alpha=0.3)
     axis.legend()
-    axis.set_title(title, fontsize=8)
+    axis.set_title(textwrap.fill(title, 90), fontsize=8)
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png")
     return buffer.getvalue()
