@@ -6,7 +6,8 @@ Runs are folders holding ``training.json``: imitation runs (``controllers.imitat
 bring their curve (``learning_curve.csv``, scored after each iteration on that module's
 fixed tasks); SB3 runs are a point at their budget, scored by ``pkm-gym bench`` on the
 suite's seeded tasks (a ``summary.csv`` per run). ``python -m
-pkm_gym.controllers.learning.learning_curves`` redraws ``docs/learned/learning_vs_pkm.png``.
+pkm_gym.controllers.learning.learning_curves`` redraws ``docs/learned/learning_vs_pkm.png``
+and ``learning_vs_pkm_6j.png``.
 """
 
 from __future__ import annotations
@@ -90,30 +91,38 @@ def plot_learning_vs_controller(
     figure.savefig(path)
 
 
+#: The figures ``main`` draws: (joints of the PUMA eye-to-hand task, file under
+#: ``docs/learned``).
+FIGURES = ((3, "learning_vs_pkm.png"), (6, "learning_vs_pkm_6j.png"))
+
+
 def main() -> None:
-    """Redraw ``docs/learned/learning_vs_pkm.png`` from the files under ``docs/``."""
+    """Redraw ``docs/learned/learning_vs_pkm.png`` (3 joints) and
+    ``learning_vs_pkm_6j.png`` from the files under ``docs/``."""
     docs = Path(__file__).resolve().parents[2] / "docs"
     if not docs.is_dir():
         docs = Path("docs")
     learned = docs / "learned"
     runs = {folder.name: folder for folder in sorted((learned / "runs").iterdir())}
     evals = {path.stem: path for path in sorted((learned / "evals").glob("*.csv"))}
-    pkm = bench_row(docs / "benchmark" / "summary.csv", "Puma560EyeToHand 3j", "pkm")
     records = {name: json.loads((f / "training.json").read_text()) for name, f in runs.items()}
-    three_joint = {
-        name: runs[name]
-        for name, record in records.items()
-        if record["env_kwargs"]["n_joints"] == 3 and "EyeToHand" in record["env_id"]
-    }
-    plot_learning_vs_controller(
-        three_joint,
-        evals,
-        pkm,
-        "pkm (no training)",
-        learned / "learning_vs_pkm.png",
-        "Puma560EyeToHand, 3 joints, start within 1 rad\ncurves: 100 fixed tasks "
-        "(imitation), points on the bench's 100 seeded tasks (SB3); 2-core x86_64 CPU",
-    )
+    for n_joints, file_name in FIGURES:
+        suite = f"Puma560EyeToHand {n_joints}j"
+        pkm = bench_row(docs / "benchmark" / "summary.csv", suite, "pkm")
+        cell = {
+            name: runs[name]
+            for name, record in records.items()
+            if record["env_kwargs"]["n_joints"] == n_joints and "EyeToHand" in record["env_id"]
+        }
+        plot_learning_vs_controller(
+            cell,
+            evals,
+            pkm,
+            "pkm (no training)",
+            learned / file_name,
+            f"Puma560EyeToHand, {n_joints} joints, start within 1 rad\ncurves: 100 fixed "
+            "tasks (imitation), points on the bench's 100 seeded tasks (SB3); 2-core x86_64 CPU",
+        )
 
 
 if __name__ == "__main__":
