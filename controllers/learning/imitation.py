@@ -288,12 +288,12 @@ def curve_png(
     figure = Figure(figsize=(6.4, 4.0), dpi=100, layout="constrained")
     FigureCanvasAgg(figure)
     axis = figure.subplots()
-    kept = [columns[0], "final_at_5px", "final_at_1px"]
-    table = np.array([[row[columns.index(c)] for c in kept] for row in rows], dtype=float)
-    table = table.reshape(-1, 3)
-    at_5, at_1 = 1, 2
-    axis.plot(table[:, 0], table[:, at_5], "o-", color="C0", label="final error <= 5 px")
-    axis.plot(table[:, 0], table[:, at_1], "s-", color="C2", label="final error <= 1 px")
+    steps, at_5, at_1 = (
+        np.array([row[columns.index(column)] for row in rows], dtype=float)
+        for column in (columns[0], "final_at_5px", "final_at_1px")
+    )
+    axis.plot(steps, at_5, "o-", color="C0", label="final error <= 5 px")
+    axis.plot(steps, at_1, "s-", color="C2", label="final error <= 1 px")
     axis.set_ylim(-0.02, 1.02)
     axis.set_xlabel(xlabel)
     axis.set_ylabel(f"fraction of {EVAL_TASKS} fixed tasks")
