@@ -62,6 +62,11 @@ def test_the_cli_refuses_bad_hyperparameters_in_one_line(tmp_path, capsys) -> No
         ),
         (["--algo", "bc", "--hp", '{"goal_weight": 0}'], "DAgger's goal_weight must be > 0"),
         (["--algo", "dagger", "--hp", '{"batch_size": 2.5}'], "batch_size must be a whole number"),
+        (
+            ["--algo", "bc", "--hp", '{"beta_decay": 0.5}'],
+            "--algo bc keeps the expert's share at 1",
+        ),
+        (["--algo", "dagger", "--hp", '{"horizon": "80"}'], "horizon must be a whole number"),
         (["--algo", "sac", "--expert", "ibvs-exact"], "not --algo sac"),
         (["--algo", "dagger", "--expert", "ibvs-exactt"], "unknown controller 'ibvs-exactt'"),
         (["--algo", "sac", "--num-envs", "4", "--utd", "0.1"], "must be a whole number"),
@@ -100,3 +105,24 @@ def test_a_run_leaves_no_logger_folder_in_the_temporary_directory(tmp_path, monk
     assert (tmp_path / "run" / "training.json").is_file()
     # SB3's default logger leaves an SB3-<date> folder (torch may leave its own caches).
     assert [path.name for path in scratch.iterdir() if path.name.startswith("SB3-")] == []
+
+
+def test_dagger_settings_from_hp_reach_the_run(tmp_path, monkeypatch) -> None:
+    from pkm_gym.controllers.learning import imitation
+
+    given = {}
+
+    def capture(env_id, env_kwargs, out, config, **kwargs):
+        given["config"] = config
+        raise SystemExit(0)
+
+    monkeypatch.setattr(imitation, "imitate", capture)
+    hp = '{"horizon": 40, "beta_decay": 0.8, "goal_weight": 0.2, "net_arch": [64, 64]}'
+    argv = ["train", "--algo", "dagger", "--env", ENV_ID, "--steps", "10000", "--num-envs", "16"]
+    with pytest.raises(SystemExit):
+        cli.main([*argv, "--hp", hp, "--expert", "ibvs-exact", "--out", str(tmp_path / "r")])
+    config = given["config"]
+    # 10,000 env steps of 16 arms x 40 steps: 15 iterations
+    assert (config.iterations, config.arms, config.horizon) == (15, 16, 40)
+    assert (config.beta_decay, config.goal_weight, config.net_arch) == (0.8, 0.2, (64, 64))
+    assert config.expert == "ibvs-exact"

@@ -2,9 +2,9 @@
 arrays (no pickle), and back into a student built as the run built it.
 
 What the rest of the run depends on: the student's weights, the labelled observations,
-labels and RMS errors so far, the iterations done, the env steps, the learning-curve rows, the
-mixture's numpy generator, the refit's torch generator and the global generators
-(Python's, numpy's, torch's). Not kept, because each iteration starts it afresh: the
+labels and RMS errors so far, the iterations done, the env steps, the learning-curve
+rows, the mixture's numpy generator, the refit's torch generator and the global
+generators (Python's, numpy's, torch's). Not kept, because each iteration starts it afresh: the
 refit's optimiser (each refit builds a new Adam), the envs (every collection and every
 evaluation begins with a seeded reset of every arm) and the experts (reset with the
 arms).

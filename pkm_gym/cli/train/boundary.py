@@ -4,42 +4,42 @@ DAgger and BC (iterations) and the learned Jacobian (epochs), started and resume
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from pkm_gym.cli.train.shared import boundary_run_done, command_line
 
-#: DAgger settings that other options set: --steps, --num-envs, --algo and --expert.
-IMITATION_SET_BY_OPTIONS = {
-    "iterations": "--steps",
-    "arms": "--num-envs",
-    "beta_decay": "--algo",
-    "expert": "--expert",
-}
+#: DAgger settings that other options set: --steps, --num-envs and --expert.
+IMITATION_SET_BY_OPTIONS = {"iterations": "--steps", "arms": "--num-envs", "expert": "--expert"}
 
 
 def imitation_settings(hp: dict[str, Any], algo: str) -> dict[str, Any]:
     """``--hp``'s DAgger settings (``DaggerConfig``'s fields) for ``--algo dagger`` or
-    ``bc``; ValueError for one that another option sets."""
+    ``bc``; ValueError for one that another option sets (BC's ``beta_decay`` is 1)."""
     for key, option in IMITATION_SET_BY_OPTIONS.items():
         if key in hp:
             raise ValueError(f"--hp {key}: with --algo {algo} {option} sets it")
+    if algo == "bc" and "beta_decay" in hp:
+        raise ValueError("--hp beta_decay: --algo bc keeps the expert's share at 1")
     return dict(hp)
 
 
 def start_imitation(args: argparse.Namespace, env_id: str, env_kwargs: dict) -> int:
     """DAgger (or BC: beta 1 throughout) from ``--expert`` (default pkm), ``--steps`` env
-    steps of collection."""
+    steps of collection (iterations of ``arms * horizon`` env steps)."""
     from pkm_gym.controllers.learning.imitation import DaggerConfig, imitate
     from pkm_gym.controllers.learning.state.checkpoints import settings_from_json
 
-    arms = args.num_envs if args.num_envs > 1 else DaggerConfig.arms
-    iterations = max(1, args.steps // (arms * DaggerConfig.horizon))
-    beta_decay = 1.0 if args.algo == "bc" else 0.5
-    expert = DaggerConfig.expert if args.expert is None else args.expert
-    settings = imitation_settings(args.hp or {}, args.algo)
-    given = {"iterations": iterations, "arms": arms, "beta_decay": beta_decay, "expert": expert}
-    config = settings_from_json(DaggerConfig, settings | given, "DAgger", ("net_arch",))
+    given = {
+        "arms": args.num_envs if args.num_envs > 1 else DaggerConfig.arms,
+        "expert": DaggerConfig.expert if args.expert is None else args.expert,
+        "beta_decay": 1.0 if args.algo == "bc" else DaggerConfig.beta_decay,
+    }
+    settings = given | imitation_settings(args.hp or {}, args.algo)
+    config = settings_from_json(DaggerConfig, settings, "DAgger", ("net_arch",))
+    iterations = max(1, args.steps // (config.arms * config.horizon))
+    config = replace(config, iterations=iterations)
     record = imitate(
         env_id,
         env_kwargs,
