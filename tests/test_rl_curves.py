@@ -1,4 +1,4 @@
-"""The RL learning-curve figure's data (controllers.learning.rl_curves): episode rates
+"""The RL learning-curve figure's data (benchmarks.learning.rl_curves): episode rates
 per bin of env steps, families of seeds, the runs of a cell, the held-out points."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pkm_gym.controllers.learning.rl_curves import (
+from pkm_gym.benchmarks.learning.rl_curves import (
     CELLS,
     Cell,
     episode_rates,
@@ -19,8 +19,8 @@ from pkm_gym.controllers.learning.rl_curves import (
     rl_runs,
 )
 from pkm_gym.controllers.learning.sb3_outputs import CURVE_COLUMNS
+from pkm_gym.controllers.models.shipped_models import MODELS_DIR
 
-MODELS = Path(__file__).resolve().parents[1] / "controllers" / "models" / "sb3"
 SUMMARY = Path(__file__).resolve().parents[1] / "docs" / "learned" / "heldout" / "summary.csv"
 
 
@@ -73,7 +73,7 @@ def test_a_cell_holds_its_rl_budget_runs_only(tmp_path: Path) -> None:
 
 def test_every_shipped_rl_run_brings_its_curve_to_its_budget() -> None:
     for cell in CELLS:
-        for folders in rl_runs(MODELS, cell).values():
+        for folders in rl_runs(MODELS_DIR, cell).values():
             for folder in folders:
                 record = json.loads((folder / "training.json").read_text())
                 steps, _ = episode_rates(folder / "learning_curve.csv")

@@ -9,7 +9,7 @@ success, so ``is_success`` is holding the goal, on fresh tasks of the env's own
 distribution, but with the policy's stochastic actions (SAC samples its Gaussian, PPO
 too): a lower bound of the deterministic policy's rate. The held-out markers are the
 deterministic policies on the held-out suite (``docs/learned/heldout/summary.csv``).
-``python -m pkm_gym.controllers.learning.rl_curves`` redraws
+``python -m pkm_gym.benchmarks.learning.rl_curves`` redraws
 ``docs/learned/rl_curves.png``.
 """
 
@@ -21,6 +21,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from pkm_gym.controllers.models.shipped_models import JACOBIAN_MODELS_DIR, MODELS_DIR
+
+from ..analysis.seed_groups import SEEDED
+from ..analysis.summary_file import read_summary_csv
 
 #: Trainers whose runs bring a per-episode learning curve (``sb3_outputs.CURVE_COLUMNS``).
 RL_ALGORITHMS = ("ppo", "sac", "sbx-sac", "sbx-tqc", "sbx-crossq")
@@ -57,10 +62,10 @@ def episode_rates(curve: Path, bin_steps: int = BIN_STEPS) -> tuple[np.ndarray, 
     return (kept + 1) * bin_steps, rates
 
 
-def family(folder_name: str) -> str:
-    """A model folder's family: its name less the ``_sN`` seed suffix."""
-    stem, _, seed = folder_name.rpartition("_s")
-    return stem if stem and seed.isdigit() else folder_name
+def family(name: str) -> str:
+    """A model's family: its name less the ``_sN`` seed suffix (``seed_groups.SEEDED``)."""
+    match = SEEDED.match(name)
+    return match["family"] if match else name
 
 
 def rl_runs(models: Path, cell: Cell) -> dict[str, list[Path]]:
@@ -84,11 +89,9 @@ def heldout_points(summary: Path, suite: str, column: str) -> dict[str, list[flo
     """The held-out rates in ``column`` of every controller of ``suite``, by family
     (``sb3:NAME`` and ``jacobian-net:NAME`` less their seed suffix, seeds together)."""
     points: dict[str, list[float]] = {}
-    with summary.open() as file:
-        for row in csv.DictReader(file):
-            if row["suite"] != suite:
-                continue
-            points.setdefault(family(row["controller"]), []).append(float(row[column]))
+    for row in read_summary_csv(summary):
+        if row["suite"] == suite:
+            points.setdefault(family(row["controller"]), []).append(row[column])
     return points
 
 
@@ -186,10 +189,9 @@ CELLS = [
 def main() -> None:
     """Redraw ``docs/learned/rl_curves.png`` from the shipped models and the RL runs
     kept as records only (``docs/learned/rl/runs``: not shipped, none solved)."""
-    models = Path(__file__).resolve().parents[1] / "models"
-    docs = models.parents[2] / "docs"
+    docs = Path(__file__).resolve().parents[2] / "docs"
     docs = docs if docs.is_dir() else Path("docs")
-    roots = [models / "sb3", models / "jacobian", docs / "learned" / "rl" / "runs"]
+    roots = [MODELS_DIR, JACOBIAN_MODELS_DIR, docs / "learned" / "rl" / "runs"]
     summary = docs / "learned" / "heldout" / "summary.csv"
     path = docs / "learned" / "rl_curves.png"
     plot_rl_curves(CELLS, [root for root in roots if root.is_dir()], summary, path)
