@@ -36,6 +36,7 @@ SAC_2M = (
     "puma560_eye_to_hand_3j_sac_2m_s1",
     "puma560_eye_to_hand_6j_sac_2m_s0",
     "puma560_eye_to_hand_6j_sac_2m_s1",
+    "puma560_eye_to_hand_3j_sac_2m_s2",
 )
 #: The models written in the safe format by training itself (docs/learned.md).
 TRAINED_SAFE = (
