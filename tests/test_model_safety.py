@@ -31,13 +31,7 @@ CONVERTED = (SAC_3J, "puma560_eye_to_hand_3j_ppo", "puma560_eye_to_hand_6j_sac")
 #: PPO at 2M env steps on the held-out protocol's envs (docs/learned.md), normalised.
 PPO_2M = tuple(f"puma560_eye_to_hand_{n}j_ppo_2m_s{seed}" for n in (3, 6) for seed in (0, 1, 2))
 #: sbx's SAC at 2M env steps (benchmarks/learning/rl_budget.py), its actor exported.
-SAC_2M = (
-    "puma560_eye_to_hand_3j_sac_2m_s0",
-    "puma560_eye_to_hand_3j_sac_2m_s1",
-    "puma560_eye_to_hand_6j_sac_2m_s0",
-    "puma560_eye_to_hand_6j_sac_2m_s1",
-    "puma560_eye_to_hand_3j_sac_2m_s2",
-)
+SAC_2M = tuple(f"puma560_eye_to_hand_{n}j_sac_2m_s{seed}" for n in (3, 6) for seed in (0, 1, 2))
 #: The models written in the safe format by training itself (docs/learned.md).
 TRAINED_SAFE = (
     "puma560_eye_to_hand_3j_dagger",
